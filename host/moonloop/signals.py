@@ -14,10 +14,13 @@ from dataclasses import dataclass
 @dataclass
 class SensorSample:
     """What the board's own sensors show (in the sensors' axes): gyro rates,
-    accelerometer specific force, the gyro's die temperature."""
+    accelerometer specific force, the gyro's die temperature, and the
+    magnetometer's field where the configuration has one (None: no
+    magnetometer on the bus)."""
     rates_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     specific_force_m_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
     temperature_c: float = 20.0
+    magnetic_field_T: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
