@@ -50,7 +50,7 @@ NATIVE_DIR := $(BUILD)/native
 TEST_DIR := $(BUILD)/tests
 
 .PHONY: all deps run test firmware native hil flash fuzz bench clean \
-        test-firmware test-fuzz test-host test-hil size
+        test-firmware test-fuzz test-host test-hil size inprocess
 
 all: firmware native
 
@@ -58,13 +58,14 @@ deps:
 	@tools/ensure-deps.sh
 
 include mk/firmware.mk
+include mk/inprocess.mk
 -include mk/hil.mk
 include mk/host.mk
 
 test: deps
-	@$(MAKE) --no-print-directory firmware native
+	@$(MAKE) --no-print-directory firmware native inprocess
 	@$(MAKE) --no-print-directory firmware MCU=atmega168
-	@$(MAKE) --no-print-directory firmware native APP=launcher
+	@$(MAKE) --no-print-directory firmware native inprocess APP=launcher
 	@$(MAKE) --no-print-directory test-firmware test-fuzz test-host test-hil
 	@# Last: the tightest fit, 34 B to spare (docs/control.md).
 	@$(MAKE) --no-print-directory firmware MCU=atmega168 APP=launcher

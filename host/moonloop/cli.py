@@ -37,14 +37,14 @@ def _common() -> argparse.ArgumentParser:
 def _add_link_options(p: argparse.ArgumentParser, required: bool = True) -> None:
     g = p.add_argument_group("link")
     g.add_argument("--link", required=required, metavar="LINK",
-                   help="sil | simavr | serial:PORT[@BAUD][:8E1] | tcp:HOST:PORT | "
+                   help="sil | inprocess | simavr | serial:PORT[@BAUD][:8E1] | tcp:HOST:PORT | "
                         "tcp-listen:[HOST:]PORT (listens on 127.0.0.1 unless HOST is given)")
     g.add_argument("--blackbox", metavar="PROGRAM", default=None,
                    help="sil: the black box program (default build/native/blackbox); "
                         "arguments may follow, separated by spaces")
     g.add_argument("--sil-sensors", action="store_true",
-                   help="sil: feed the simulated gyro and accelerometer values to the black box "
-                        "(its --sensors fd:N); they show in its DIAG")
+                   help="sil, inprocess: feed the simulated gyro and accelerometer values to "
+                        "the black box (its --sensors fd:N); they show in its DIAG")
     g.add_argument("--elf", metavar="FILE", default=None,
                    help="simavr: the firmware ELF (default build/avr/blackbox.elf)")
     g.add_argument("--moonbox", metavar="PROGRAM", default=None,
@@ -85,7 +85,7 @@ def _stages_the_box_takes(mission: Any, kind: str) -> None:
     run it. Elsewhere the box may be another; the INIT check asks it."""
     from .protocol import FIRMWARE_MAX_STAGES
     n = len(mission.init.stages)
-    if kind in ("sil", "simavr") and n > FIRMWARE_MAX_STAGES:
+    if kind in ("sil", "inprocess", "simavr") and n > FIRMWARE_MAX_STAGES:
         raise UserError(f"mission: INIT has {n} stages; moonloop's firmware takes at most "
                         f"{FIRMWARE_MAX_STAGES} (it would drop the INIT and fly without it)")
 
@@ -140,7 +140,8 @@ def _link_options(args: argparse.Namespace, quiet: bool, six_dof: bool = False) 
                        on_listening=announce, net=net, plant=six_dof,
                        # the 6-DOF vehicle flies the vector-control firmware
                        # unless the link names an application (sil:guidance)
-                       app="launcher" if six_dof and args.link in ("sil", "simavr") else None)
+                       app="launcher" if six_dof and args.link in ("sil", "inprocess", "simavr")
+                       else None)
 
 
 def _make_link(args: argparse.Namespace, quiet: bool, six_dof: bool = False) -> Any:

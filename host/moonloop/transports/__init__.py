@@ -1,10 +1,11 @@
-"""Links to a black box: sil, simavr, serial, tcp, tcp-listen, and the network
-impairment wrapper. All implement transports.base.Link.
+"""Links to a black box: sil, inprocess, simavr, serial, tcp, tcp-listen, and
+the network impairment wrapper. All implement transports.base.Link.
 
 make_link("serial:/dev/ttyUSB0@115200", LinkOptions()) builds a link from the
 spelling the CLI takes (see LINK_SPECS). `sil:launcher` and `simavr:launcher`
-(or LinkOptions(app="launcher")) pick the launcher application's binaries;
-LinkOptions(plant=True) builds sil and simavr in plant mode (one plant_step
+(or LinkOptions(app="launcher")) pick the launcher application's binaries
+(`inprocess[:APP]`: the same firmware as a shared library in this process);
+LinkOptions(plant=True) builds sil, inprocess and simavr in plant mode (one plant_step
 per physics step, transports.base.PlantLink); serial and tcp never are."""
 from __future__ import annotations
 
@@ -17,11 +18,13 @@ from .base import (ActuatorReadback, Exchange, Link, LinkError, PlantLink, Senso
                    supports_plant)
 from .netem import NetemConfig, NetemLink
 
-LINK_SPECS = ("sil[:APP]", "simavr[:APP]", "serial:PORT[@BAUD][:8N1|:8E1]", "tcp:HOST:PORT",
+LINK_SPECS = ("sil[:APP]", "inprocess[:APP]", "simavr[:APP]", "serial:PORT[@BAUD][:8N1|:8E1]", "tcp:HOST:PORT",
               "tcp-listen:PORT", "tcp-listen:HOST:PORT")
 # The firmware applications a build can carry (docs/physical-loop.md,
 # "Builds of the firmware"); the first is the default.
 APPS = ("guidance", "launcher")
+# The links that run moonloop's own firmware, spelled KIND[:APP].
+FIRMWARE_KINDS = ("sil", "inprocess", "simavr")
 # Serial frames the firmware builds offer (docs/hardware.md): 8 data bits,
 # no parity or even parity, 1 stop bit; the first is the default.
 SERIAL_FRAMES = ("8N1", "8E1")
@@ -33,13 +36,13 @@ class LinkSpecError(ValueError):
 
 @dataclass(frozen=True)
 class LinkSpec:
-    kind: str                 # sil, simavr, serial, tcp, tcp-listen
+    kind: str                 # sil, inprocess, simavr, serial, tcp, tcp-listen
     host: str = ""
     port: int = 0
     path: str = ""            # serial device
     baud: int = 0
     frame: str = ""           # serial: one of SERIAL_FRAMES
-    app: str = ""             # sil, simavr: "guidance" or "launcher"; "" = not given
+    app: str = ""             # FIRMWARE_KINDS: "guidance" or "launcher"; "" = not given
 
 
 def _port_number(text: str, spec: str) -> int:
@@ -72,13 +75,13 @@ def _serial_spec(rest: str, spec: str, accepted: str) -> LinkSpec:
 
 
 def parse_link_spec(spec: str) -> LinkSpec:
-    """'sil[:APP]', 'simavr[:APP]', 'serial:PORT[@BAUD][:FRAME]',
+    """'sil[:APP]', 'inprocess[:APP]', 'simavr[:APP]', 'serial:PORT[@BAUD][:FRAME]',
     'tcp:HOST:PORT', 'tcp-listen:[HOST:]PORT'."""
     accepted = "expected one of " + ", ".join(LINK_SPECS)
-    if spec in ("sil", "simavr"):
+    if spec in FIRMWARE_KINDS:
         return LinkSpec(spec)
     kind, sep, rest = spec.partition(":")
-    if kind in ("sil", "simavr") and sep:
+    if kind in FIRMWARE_KINDS and sep:
         if rest not in APPS:
             raise LinkSpecError(f"link {spec!r}: unknown application {rest!r}; "
                                 f"expected {kind}:" + f" or {kind}:".join(APPS))
@@ -114,10 +117,12 @@ class LinkOptions:
     accept_timeout_s: float = 60.0            # tcp-listen
     on_listening: Callable[[str, int], None] | None = None
     net: NetemConfig | None = None
-    # sil, simavr: which firmware application ("guidance", "launcher"); None
+    # inprocess: the shared library (default build/native/libblackbox-APP.so)
+    library: str | None = None
+    # sil, inprocess, simavr: which firmware application ("guidance", "launcher"); None
     # = the spec's, else guidance. An explicit blackbox / simavr["elf"] wins.
     app: str | None = None
-    # sil, simavr: plant mode, the box on the host's physics clock.
+    # sil, inprocess, simavr: plant mode, the box on the host's physics clock.
     plant: bool = False
 
 
@@ -137,6 +142,14 @@ def _sil_link(app: str, options: LinkOptions) -> Link:
     program = LAUNCHER_BLACKBOX if app == "launcher" else DEFAULT_BLACKBOX
     command = list(options.blackbox or [str(program)])
     return SilLink(command, sensors=options.sil_sensors, plant=options.plant)
+
+
+def _inprocess_link(app: str, options: LinkOptions) -> Link:
+    """The firmware as a shared library in this process (transports/inprocess.py);
+    sil_sensors feeds its sensors as on sil."""
+    from .inprocess import InProcessLink
+    return InProcessLink(app, library=options.library, sensors=options.sil_sensors,
+                         plant=options.plant)
 
 
 def _simavr_link(app: str, options: LinkOptions) -> Link:
@@ -164,6 +177,8 @@ def make_link(spec: str, options: LinkOptions | None = None) -> Link:
     link: Link
     if parsed.kind == "sil":
         link = _sil_link(_app(parsed, options, spec), options)
+    elif parsed.kind == "inprocess":
+        link = _inprocess_link(_app(parsed, options, spec), options)
     elif parsed.kind == "simavr":
         link = _simavr_link(_app(parsed, options, spec), options)
     elif parsed.kind == "serial":
@@ -182,6 +197,6 @@ def make_link(spec: str, options: LinkOptions | None = None) -> Link:
     return link
 
 
-__all__ = ["APPS", "ActuatorReadback", "Exchange", "Link", "LinkError", "LinkOptions",
+__all__ = ["APPS", "FIRMWARE_KINDS", "ActuatorReadback", "Exchange", "Link", "LinkError", "LinkOptions",
            "LinkSpec", "LinkSpecError", "LINK_SPECS", "NetemConfig", "NetemLink",
            "PlantLink", "SensorSample", "make_link", "parse_link_spec", "supports_plant"]

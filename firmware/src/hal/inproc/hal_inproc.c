@@ -1,0 +1,355 @@
+/* hal_inproc.c: hal.h for the firmware loaded into the host's process
+ * (inproc.h). The posix HAL's behaviour without its descriptors: the UART
+ * reads the bytes the host queued and its TX ring (the board's size, so a
+ * reply that would not fit the board does not fit here either) commits to
+ * an output buffer the host drains; the TWI is the virtual bus; the clock
+ * is CLOCK_MONOTONIC, or in plant mode the virtual clock that only
+ * inproc_tick() moves, serving the bytes queued before each tick first, as
+ * the pipe-driven box serves stdin before its next TICK line. */
+#include "hal/inproc/inproc.h"
+
+#include <string.h>
+#include <time.h>
+
+#include "app/app.h"
+#include "board.h"
+#include "hal/hal.h"
+#include "hal/posix/vbus.h"
+#include "hal/ring.h"
+
+#ifndef INPROC_APP_NAME
+#define INPROC_APP_NAME "guidance"
+#endif
+
+#define INPROC_WALL_TICKS_MAX 4u    /* wall clock: ticks run at once after a stall */
+#define INPROC_POLL_SLACK 16u       /* polls beyond the bytes or ticks to serve */
+
+static struct {
+    struct timespec start;
+    bool plant;
+    uint8_t in[INPROC_IN_MAX];
+    uint32_t in_len, in_pos;
+    uint8_t out[INPROC_OUT_MAX];
+    uint32_t out_len;
+    uint8_t tx_storage[BOARD_UART_TX_RING];
+    ring tx;
+    hal_uart_counters counters;
+    uint32_t in_dropped;
+    uint32_t polls;
+    posix_vbus bus;
+    bool have_sample;
+    uint16_t servo_us[BOARD_SERVO_COUNT];
+    int16_t coil_duty[BOARD_COIL_COUNT];
+    uint32_t tick_period_us;        /* 0: stopped */
+    uint32_t tick_next_us;
+    uint32_t ticks_owed;            /* plant mode: due, not yet taken */
+    bool act_owed;                  /* plant mode: a tick waits for its actuators */
+    uint32_t virtual_us;
+} inproc;
+
+static void inproc_count(uint16_t *counter, uint32_t n)
+{
+    *counter = (uint16_t)(*counter > UINT16_MAX - n ? UINT16_MAX : *counter + n);
+}
+
+static uint32_t inproc_wall_us(void)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    int64_t us = (int64_t)(now.tv_sec - inproc.start.tv_sec) * 1000000 +
+                 (now.tv_nsec - inproc.start.tv_nsec) / 1000;
+    return (uint32_t)us; /* wraps at 2^32 like the AVR's */
+}
+
+/* ---- hal.h ------------------------------------------------------------------ */
+void hal_init(void)
+{
+    clock_gettime(CLOCK_MONOTONIC, &inproc.start);
+    posix_vbus_reset(&inproc.bus);
+    for (uint8_t ch = 0; ch < BOARD_SERVO_COUNT; ch++) {
+        inproc.servo_us[ch] = BOARD_SERVO_NEUTRAL_US;
+    }
+    memset(inproc.coil_duty, 0, sizeof inproc.coil_duty);
+    ring_init(&inproc.tx, inproc.tx_storage, sizeof inproc.tx_storage);
+}
+
+uint32_t hal_micros(void)
+{
+    return inproc.plant ? inproc.virtual_us : inproc_wall_us();
+}
+
+void hal_watchdog_kick(void)
+{
+}
+
+void hal_idle(uint32_t timeout_us)
+{
+    (void)timeout_us; /* nothing to wait for: the host runs the box when it has input */
+}
+
+uint8_t hal_board_flags(void)
+{
+    return inproc.have_sample ? 0u : HAL_FLAG_SENSORS_PLACEHOLDER;
+}
+
+void hal_tick_start(uint32_t period_us)
+{
+    inproc.tick_period_us = period_us;
+    inproc.tick_next_us = hal_micros() + period_us;
+    inproc.ticks_owed = 0;
+}
+
+uint8_t hal_tick_take(void)
+{
+    if (inproc.plant) {
+        const uint32_t n = inproc.ticks_owed > UINT8_MAX ? UINT8_MAX : inproc.ticks_owed;
+        inproc.ticks_owed -= n;
+        return (uint8_t)n;
+    }
+    if (inproc.tick_period_us == 0u) {
+        return 0;
+    }
+    uint32_t n = 0;
+    const uint32_t now = inproc_wall_us();
+    while ((int32_t)(now - inproc.tick_next_us) >= 0 && n < INPROC_WALL_TICKS_MAX) {
+        n++;
+        inproc.tick_next_us += inproc.tick_period_us;
+    }
+    if ((int32_t)(now - inproc.tick_next_us) >= 0) {
+        inproc.tick_next_us = now + inproc.tick_period_us; /* stalled: skip, do not race */
+    }
+    return (uint8_t)n;
+}
+
+void hal_tick_done(void)
+{
+    if (inproc.plant && inproc.act_owed && inproc.ticks_owed == 0u) {
+        inproc.act_owed = false;
+    }
+}
+
+int16_t hal_uart_read(void)
+{
+    if (inproc.in_pos >= inproc.in_len) {
+        return -1;
+    }
+    return inproc.in[inproc.in_pos++];
+}
+
+bool hal_uart_rx_can_wait(uint16_t cycles)
+{
+    (void)cycles;
+    return true; /* the host's queue holds whatever it sent */
+}
+
+bool hal_uart_stage(uint8_t byte)
+{
+    if (ring_stage(&inproc.tx, byte)) {
+        return true;
+    }
+    inproc_count(&inproc.counters.tx_overruns, 1u);
+    return false;
+}
+
+void hal_uart_commit(void)
+{
+    ring_commit(&inproc.tx);
+    for (int16_t b = ring_get(&inproc.tx); b >= 0; b = ring_get(&inproc.tx)) {
+        if (inproc.out_len < INPROC_OUT_MAX) {
+            inproc.out[inproc.out_len++] = (uint8_t)b;
+        } else {
+            inproc_count(&inproc.counters.tx_overruns, 1u); /* the host did not read */
+        }
+    }
+}
+
+void hal_uart_discard(void)
+{
+    ring_discard(&inproc.tx);
+}
+
+uint16_t hal_uart_tx_free(void)
+{
+    return ring_free(&inproc.tx);
+}
+
+void hal_uart_get_counters(hal_uart_counters *out)
+{
+    if (out != NULL) {
+        *out = inproc.counters;
+    }
+}
+
+hal_status hal_twi_read_registers(const hal_twi_dev *dev, uint8_t reg, uint8_t *buf, uint8_t len)
+{
+    if (dev == NULL || buf == NULL || len == 0u || len > 32u || dev->address > 0x7Fu) {
+        return HAL_ERR_ARG;
+    }
+    return posix_vbus_read(&inproc.bus, dev->address, reg, buf, len);
+}
+
+hal_status hal_twi_write_register(const hal_twi_dev *dev, uint8_t reg, uint8_t value)
+{
+    if (dev == NULL || dev->address > 0x7Fu) {
+        return HAL_ERR_ARG;
+    }
+    return posix_vbus_write(&inproc.bus, dev->address, reg, value);
+}
+
+void hal_servo_write_us(uint8_t ch, uint16_t pulse_us)
+{
+    if (ch >= BOARD_SERVO_COUNT) {
+        return;
+    }
+    if (pulse_us < BOARD_SERVO_MIN_US) {
+        pulse_us = BOARD_SERVO_MIN_US;
+    } else if (pulse_us > BOARD_SERVO_MAX_US) {
+        pulse_us = BOARD_SERVO_MAX_US;
+    }
+    inproc.servo_us[ch] = pulse_us;
+}
+
+void hal_coil_write(uint8_t ch, int16_t duty_q15)
+{
+    if (ch >= BOARD_COIL_COUNT) {
+        return;
+    }
+    inproc.coil_duty[ch] = duty_q15 < -32767 ? -32767 : duty_q15;
+}
+
+/* ---- inproc.h ------------------------------------------------------------- */
+int inproc_version(void)
+{
+    return INPROC_VERSION;
+}
+
+const char *inproc_app(void)
+{
+    return INPROC_APP_NAME;
+}
+
+void inproc_start(uint8_t terminator, bool pad, bool plant)
+{
+    memset(&inproc, 0, sizeof inproc);
+    inproc.plant = plant;
+    hal_init();
+    app_init();
+    app_set_terminator(terminator);
+    app_set_padding(pad);
+}
+
+uint32_t inproc_write(const uint8_t *bytes, uint32_t n)
+{
+    if (inproc.in_pos == inproc.in_len) {
+        inproc.in_pos = inproc.in_len = 0;
+    } else if (inproc.in_pos > 0u && inproc.in_len + n > INPROC_IN_MAX) {
+        memmove(inproc.in, inproc.in + inproc.in_pos, inproc.in_len - inproc.in_pos);
+        inproc.in_len -= inproc.in_pos;
+        inproc.in_pos = 0;
+    }
+    const uint32_t room = INPROC_IN_MAX - inproc.in_len;
+    const uint32_t take = bytes == NULL ? 0u : (n < room ? n : room);
+    if (take > 0u) {
+        memcpy(inproc.in + inproc.in_len, bytes, take);
+        inproc.in_len += take;
+    }
+    inproc.in_dropped += n - take;
+    return take;
+}
+
+static void inproc_poll(void)
+{
+    inproc.polls++;
+    app_poll();
+}
+
+/* Every queued byte served: each poll takes at least one. */
+static void inproc_serve_input(void)
+{
+    for (uint32_t i = 0; i < INPROC_IN_MAX + INPROC_POLL_SLACK && inproc.in_pos < inproc.in_len;
+         i++) {
+        inproc_poll();
+    }
+}
+
+void inproc_run(void)
+{
+    inproc_serve_input();
+    if (!inproc.plant) {
+        inproc_poll(); /* the wall clock's ticks due now */
+    }
+}
+
+uint32_t inproc_read(uint8_t *out, uint32_t cap)
+{
+    if (out == NULL) {
+        return 0;
+    }
+    const uint32_t n = inproc.out_len < cap ? inproc.out_len : cap;
+    memcpy(out, inproc.out, n);
+    memmove(inproc.out, inproc.out + n, inproc.out_len - n);
+    inproc.out_len -= n;
+    return n;
+}
+
+uint32_t inproc_exchange(const uint8_t *bytes, uint32_t n, uint8_t *out, uint32_t cap)
+{
+    (void)inproc_write(bytes, n);
+    inproc_run();
+    return inproc_read(out, cap);
+}
+
+static void inproc_show(const inproc_sample *sample)
+{
+    posix_sensor_sample s;
+    memcpy(s.gyro_rad_s, sample->gyro_rad_s, sizeof s.gyro_rad_s);
+    memcpy(s.accel_m_s2, sample->accel_m_s2, sizeof s.accel_m_s2);
+    s.temp_c = sample->temp_c;
+    posix_vbus_set_sample(&inproc.bus, &s);
+    inproc.have_sample = true;
+}
+
+void inproc_set_sensors(const inproc_sample *sample)
+{
+    if (sample != NULL && !inproc.plant) {
+        inproc_show(sample);
+    }
+}
+
+bool inproc_tick(uint32_t t_us, const inproc_sample *sample, inproc_act *out)
+{
+    if (!inproc.plant || sample == NULL || out == NULL) {
+        return false;
+    }
+    inproc_serve_input();
+    inproc_show(sample);
+    /* A tick back in time only changes the sample (as a TICK line). */
+    if ((int32_t)(t_us - inproc.virtual_us) > 0) {
+        while (inproc.tick_period_us != 0u && (int32_t)(t_us - inproc.tick_next_us) >= 0) {
+            inproc.ticks_owed++;
+            inproc.tick_next_us += inproc.tick_period_us;
+        }
+        inproc.virtual_us = t_us;
+    }
+    inproc.act_owed = true;
+    const uint32_t bound = inproc.ticks_owed + INPROC_POLL_SLACK;
+    for (uint32_t i = 0; i < bound && inproc.act_owed; i++) {
+        inproc_poll();
+    }
+    out->t_us = inproc.virtual_us;
+    memcpy(out->servo_us, inproc.servo_us, sizeof out->servo_us);
+    memcpy(out->coil_q15, inproc.coil_duty, sizeof out->coil_q15);
+    return !inproc.act_owed;
+}
+
+void inproc_get_counters(inproc_counters *out)
+{
+    if (out == NULL) {
+        return;
+    }
+    out->in_dropped = inproc.in_dropped;
+    out->rx_overruns = inproc.counters.rx_overruns;
+    out->rx_errors = inproc.counters.rx_errors;
+    out->tx_overruns = inproc.counters.tx_overruns;
+    out->polls = inproc.polls;
+}

@@ -1,0 +1,21 @@
+# The firmware as a shared library for the host's own process (issue 11):
+# build/native/libblackbox-$(APP).so, the application, its law, the
+# protocol and the drivers over hal/inproc/ (and the posix build's virtual
+# bus), loaded by host/moonloop/transports/inprocess.py with cffi. Only the
+# inproc_* entry points are exported, so private copies of the file loaded
+# side by side never bind to each other's symbols.
+
+INPROC_HAL_SRCS := $(FW)/src/hal/inproc/hal_inproc.c $(FW)/src/hal/posix/vbus.c
+INPROC_SRCS := $(FW_CORE_SRCS) $(INPROC_HAL_SRCS)
+INPROC_LIB := $(NATIVE_DIR)/libblackbox-$(APP).so
+INPROC_CFLAGS := $(NATIVE_CFLAGS) $(APP_DEFS) -DINPROC_APP_NAME='"$(APP)"' -fPIC \
+                 -fvisibility=hidden
+INPROC_LDFLAGS := -shared -Wl,-Bsymbolic -Wl,-z,defs
+
+inprocess: $(INPROC_LIB)
+
+$(INPROC_LIB): $(INPROC_SRCS) $(FW_HDRS) mk/inprocess.mk
+	@mkdir -p $(@D)
+	$(NATIVE_CC) $(INPROC_CFLAGS) $(INPROC_LDFLAGS) -o $@ $(INPROC_SRCS) -lm
+
+.PHONY: inprocess
