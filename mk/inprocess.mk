@@ -12,10 +12,22 @@ INPROC_CFLAGS := $(NATIVE_CFLAGS) $(APP_DEFS) -DINPROC_APP_NAME='"$(APP)"' -fPIC
                  -fvisibility=hidden
 INPROC_LDFLAGS := -shared -Wl,-Bsymbolic -Wl,-z,defs
 
-inprocess: $(INPROC_LIB)
+# The 3-DOF point mass's dynamics (sim/pointmass.c), which the simulator
+# calls (host/moonloop/models/pointmass.py): no firmware in it.
+SIM_LIB := $(NATIVE_DIR)/libmoonsim.so
+SIM_SRCS := $(wildcard sim/*.c)
+SIM_CFLAGS := $(WARN) -O2 -g -fPIC -fvisibility=hidden -ffp-contract=off
+
+inprocess: $(INPROC_LIB) $(SIM_LIB)
+
+sim-lib: $(SIM_LIB)
+
+$(SIM_LIB): $(SIM_SRCS) $(wildcard sim/*.h) mk/inprocess.mk
+	@mkdir -p $(@D)
+	$(NATIVE_CC) $(SIM_CFLAGS) $(INPROC_LDFLAGS) -o $@ $(SIM_SRCS) -lm
 
 $(INPROC_LIB): $(INPROC_SRCS) $(FW_HDRS) mk/inprocess.mk
 	@mkdir -p $(@D)
 	$(NATIVE_CC) $(INPROC_CFLAGS) $(INPROC_LDFLAGS) -o $@ $(INPROC_SRCS) -lm
 
-.PHONY: inprocess
+.PHONY: inprocess sim-lib

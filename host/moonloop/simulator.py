@@ -7,7 +7,10 @@ One step of the runner's loop: `data()` -> the black box -> `apply(ctrl)`
 (liftoff, burnout, separation, thrust-curve points), each integrated by one
 RK4 step, so these happen at their exact times; apogee, orbit insertion and
 ground contact are located inside the segment by bisection on a re-integrated
-RK4 sub-step. See docs/models.md for the models and their validation.
+RK4 sub-step. The equations of motion and the RK4 step are compiled C
+(sim/pointmass.c through models/pointmass.py); the rest (segments, events,
+stages, commands, DATA) is here. See docs/models.md for the models and their
+validation.
 """
 from __future__ import annotations
 
@@ -17,7 +20,7 @@ from dataclasses import dataclass, field
 from . import constants as C
 from . import frames, orbit, protocol
 from .mission import Mission
-from .models import atmosphere, gravity, vehicle
+from .models import atmosphere, pointmass, vehicle
 from .transports.base import SensorSample
 
 PHASES = {-2: "Crashed", -1: "Landed", 0: "Aborted", 1: "Launch", 2: "TakeOff",
@@ -124,6 +127,9 @@ class Simulator(MissionCommands):
                                                self._init.lon_deg, mission.weather)
         self._atm_top = self._atm.top_m
         self._air = self._atm.lookup          # (density, pressure) at an altitude
+        # The equations of motion, compiled (sim/pointmass.c).
+        self._integrator = pointmass.Segment(self._atm, self._gm_dyn, self._radius, self._w,
+                                             self._axis, bool(mission.j2 and self._gravity))
         self._place_on_pad()
         # Stages and command.
         self._n_stages = len(self._veh.stages)
@@ -311,10 +317,10 @@ class Simulator(MissionCommands):
             if self._pad_segment(t0, t1, burning):
                 return                      # lifted off at self._t: fly the rest
         else:
-            acc, mass_at = self._dynamics(t0, burning)
+            rk4, _ = self._dynamics(t0, burning)
             s0 = (self._x, self._y, self._z, self._vx, self._vy, self._vz)
-            s1 = _rk4(acc, t0, s0, t1 - t0)
-            if self._flight_events(acc, t0, s0, t1, s1, burning):
+            s1 = rk4(t0, s0, t1 - t0)
+            if self._flight_events(rk4, t0, s0, t1, s1, burning):
                 return                      # ground contact ended the run
             self._x, self._y, self._z, self._vx, self._vy, self._vz = s1
         self._consume(t0, t1, burning, boundary == "burnout")
@@ -384,58 +390,21 @@ class Simulator(MissionCommands):
             self._stage_state = "spent"
 
     def _dynamics(self, t0: float, burning: bool):
-        """The acceleration function of a segment, and its mass function."""
-        gm, radius, w = self._gm_dyn, self._radius, self._w
-        kx, ky, kz = self._axis
-        table, top = self._air, self._atm_top
+        """The segment's integrator set up from t0 (compiled C,
+        models/pointmass.py): its RK4 step rk4(t0, s, h) and its mass
+        function mass_at(t)."""
+        seg = self._integrator
         cda = self._veh.drag_area(self._active)
-        m0 = self._mass()
-        j2 = self.mission.j2 and self._gravity
-        ux, uy, uz = self._u
-        rt = flow = f_vac = loss = kp = 0.0
-        curve, t_ign, constant = None, 0.0, True
         if burning:
             stage = self._veh.stages[self._active]
-            rt, f_vac = self._rt, stage.thrust_n
+            rt = self._rt
             kp, loss = stage.pressure_terms(rt)
-            flow = rt * stage.mass_flow
-            curve, t_ign, constant = stage.curve, self._ignition_t, stage.curve.is_constant
-        thrust = rt * f_vac
-
-        def mass_at(t: float) -> float:
-            if constant:
-                return m0 - flow * (t - t0)
-            return m0 - flow * (curve.integral(t - t_ign) - curve.integral(t0 - t_ign))
-
-        def acc(t, x, y, z, vx, vy, vz):
-            r2 = x * x + y * y + z * z
-            r = math.sqrt(r2)
-            g = -gm / (r2 * r)
-            ax, ay, az = g * x, g * y, g * z
-            if j2:
-                jx, jy, jz = _j2(x, y, z, kx, ky, kz, gm, radius)
-                ax, ay, az = ax + jx, ay + jy, az + jz
-            alt = r - radius
-            m = m0 - flow * (t - t0) if constant else mass_at(t)
-            if alt < top:
-                rho, p = table(alt)
-                if rho > 0.0 and cda > 0.0:
-                    wx = vx - w * (ky * z - kz * y)
-                    wy = vy - w * (kz * x - kx * z)
-                    wz = vz - w * (kx * y - ky * x)
-                    k = -0.5 * rho * cda * math.sqrt(wx * wx + wy * wy + wz * wz) / m
-                    ax, ay, az = ax + k * wx, ay + k * wy, az + k * wz
-            else:
-                p = 0.0
-            if burning:
-                f = ((thrust if constant else thrust * curve.factor(t - t_ign)) * (1.0 - kp * p)
-                     - p * loss)
-                if f > 0.0:
-                    f /= m
-                    ax, ay, az = ax + f * ux, ay + f * uy, az + f * uz
-            return ax, ay, az
-
-        return acc, mass_at
+            seg.set(cda, t0, self._mass(), True, flow=rt * stage.mass_flow,
+                    thrust=rt * stage.thrust_n, kp=kp, loss=loss, u=self._u,
+                    curve=stage.curve, t_ign=self._ignition_t)
+        else:
+            seg.set(cda, t0, self._mass(), False)
+        return seg.rk4, seg.mass_at
 
     # ---- the pad ---------------------------------------------------------------
     def _pad_segment(self, t0: float, t1: float, burning: bool) -> bool:
@@ -488,11 +457,11 @@ class Simulator(MissionCommands):
         self._event("liftoff", t=t, mass_kg=self._mass())
 
     # ---- events inside a flight segment -----------------------------------------------
-    def _flight_events(self, acc, t0: float, s0: tuple, t1: float, s1: tuple, burning: bool) -> bool:
+    def _flight_events(self, rk4, t0: float, s0: tuple, t1: float, s1: tuple, burning: bool) -> bool:
         """Locate apogee, insertion and ground contact in [t0, t1]. True when
         the vehicle hit the ground (the state is then at contact)."""
         def at(t: float) -> tuple:
-            return _rk4(acc, t0, s0, t - t0) if t > t0 else s0
+            return rk4(t0, s0, t - t0) if t > t0 else s0
 
         r1 = math.sqrt(s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2])
         if r1 - self._radius < 0.0:
@@ -675,32 +644,6 @@ class Simulator(MissionCommands):
 
 
 # ---- small float helpers (faster than numpy on 3-vectors) -------------------------------
-def _rk4(acc, t0: float, s: tuple, h: float) -> tuple:
-    x, y, z, vx, vy, vz = s
-    h2 = 0.5 * h
-    a1x, a1y, a1z = acc(t0, x, y, z, vx, vy, vz)
-    x2, y2, z2 = x + h2 * vx, y + h2 * vy, z + h2 * vz
-    v2x, v2y, v2z = vx + h2 * a1x, vy + h2 * a1y, vz + h2 * a1z
-    a2x, a2y, a2z = acc(t0 + h2, x2, y2, z2, v2x, v2y, v2z)
-    x3, y3, z3 = x + h2 * v2x, y + h2 * v2y, z + h2 * v2z
-    v3x, v3y, v3z = vx + h2 * a2x, vy + h2 * a2y, vz + h2 * a2z
-    a3x, a3y, a3z = acc(t0 + h2, x3, y3, z3, v3x, v3y, v3z)
-    x4, y4, z4 = x + h * v3x, y + h * v3y, z + h * v3z
-    v4x, v4y, v4z = vx + h * a3x, vy + h * a3y, vz + h * a3z
-    a4x, a4y, a4z = acc(t0 + h, x4, y4, z4, v4x, v4y, v4z)
-    h6 = h / 6.0
-    return (x + h6 * (vx + 2.0 * v2x + 2.0 * v3x + v4x),
-            y + h6 * (vy + 2.0 * v2y + 2.0 * v3y + v4y),
-            z + h6 * (vz + 2.0 * v2z + 2.0 * v3z + v4z),
-            vx + h6 * (a1x + 2.0 * a2x + 2.0 * a3x + a4x),
-            vy + h6 * (a1y + 2.0 * a2y + 2.0 * a3y + a4y),
-            vz + h6 * (a1z + 2.0 * a2z + 2.0 * a3z + a4z))
-
-
-def _j2(x, y, z, kx, ky, kz, gm, radius):
-    return gravity.j2(x, y, z, (kx, ky, kz), gm, radius)
-
-
 def _bisect(g, lo: float, hi: float) -> float:
     """A root of g in [lo, hi] where g(lo) and g(hi) differ in sign (the
     later end is returned, so the event has happened)."""
