@@ -21,9 +21,10 @@ import os
 import pathlib
 import shutil
 import tempfile
+import time
 from typing import Any
 
-from .base import ActuatorReadback, LinkError, SensorSample, StepClock
+from .base import ActuatorReadback, Exchange, LinkError, SensorSample, StepClock
 from .stream import StreamLink
 
 # Found from the package's place in the repository, as sil.py finds the
@@ -32,6 +33,7 @@ REPO_ROOT = pathlib.Path(__file__).resolve().parents[3]
 NATIVE_DIR = REPO_ROOT / "build" / "native"
 INPROC_VERSION = 1          # firmware/src/hal/inproc/inproc.h
 OUT_MAX = 8192              # INPROC_OUT_MAX
+IN_CHUNK = 2048             # bytes given to the box per call (INPROC_IN_MAX is 4096)
 TERMINATORS = {b"\x00": 0, b";": ord(";"), b"\r": ord("\r"), b"\n": ord("\n")}
 
 _CDEF = """
@@ -134,7 +136,7 @@ class InProcessLink(StreamLink):
         self._out: Any = None
         self._sample: Any = None
         self._act: Any = None
-        self._pending = b""
+        self._ffi: Any = None
 
     # ---- base.Link -------------------------------------------------------------
     def open(self) -> None:
@@ -151,7 +153,7 @@ class InProcessLink(StreamLink):
         self._sample = ffi.new("inproc_sample *")
         self._act = ffi.new("inproc_act *")
         self._clock = StepClock()
-        self._pending = b""
+        self._ffi = ffi
         lib.inproc_start(self._terminator, self._pad, self.plant)
         super().open()
 
@@ -194,40 +196,46 @@ class InProcessLink(StreamLink):
                                 coil_duty=(_act_duty(act.coil_q15[0]),
                                            _act_duty(act.coil_q15[1])))
 
+    def send(self, block: bytes) -> None:
+        """The box takes the bytes at once and answers before this returns
+        (in plant mode: at the next plant_step, before its tick)."""
+        lib = self._lib
+        if lib is None or not self._open:
+            raise LinkError(f"{self.name}: not open")
+        n = len(block)
+        if self.plant:
+            if lib.inproc_write(block, n) != n:
+                raise LinkError(f"{self.name}: {n} bytes do not fit the box's input queue "
+                                "(4096 bytes between plant steps)")
+        else:
+            for i in range(0, n, IN_CHUNK):
+                chunk = block[i:i + IN_CHUNK] if n > IN_CHUNK else block
+                got = lib.inproc_exchange(chunk, len(chunk), self._out, OUT_MAX)
+                if got:
+                    self._take(got)
+        self._sent_at = time.perf_counter()
+
     def receive(self, timeout_s: float) -> bytes | None:
         """Everything the box sent is here already: look, never wait."""
-        return super().receive(0.0)
+        if not self._ready:
+            if not self._open:
+                raise LinkError(f"{self.name}: not open")
+            return None
+        block, arrived = self._ready.popleft()
+        sent = self._sent_at
+        self._exchange = Exchange(latency_s=None if sent is None else max(0.0, arrived - sent))
+        return block
 
-    # ---- StreamLink ------------------------------------------------------------------
-    def _write(self, data: bytes) -> None:
-        lib = self._lib
-        if lib is None:
-            raise LinkError(f"{self.name}: not open")
-        if self.plant:
-            # Queued: the box serves it at the next plant_step, before its tick.
-            if lib.inproc_write(data, len(data)) != len(data):
-                raise LinkError(f"{self.name}: {len(data)} bytes do not fit the box's input "
-                                "queue (4096 bytes between plant steps)")
-            return
-        view = memoryview(data)
-        while view:
-            chunk = view[:2048]
-            n = lib.inproc_exchange(bytes(chunk), len(chunk), self._out, OUT_MAX)
-            if n:
-                self._pending += _ffi().buffer(self._out, n)[:]
-            view = view[len(chunk):]
+    def _take(self, n: int) -> None:
+        """n bytes the box sent (in self._out) through the block splitter."""
+        now = time.perf_counter()
+        for block in self._splitter.feed(self._ffi.buffer(self._out, n)[:]):
+            self._ready.append((block, now))
 
     def _collect(self) -> None:
         n = self._lib.inproc_read(self._out, OUT_MAX)
         if n:
-            self._pending += _ffi().buffer(self._out, n)[:]
-
-    def _wait_readable(self, timeout_s: float) -> bool:
-        return bool(self._pending)
-
-    def _read(self) -> bytes:
-        data, self._pending = self._pending, b""
-        return data
+            self._take(n)
 
     def _fill_sample(self, sample: SensorSample) -> bool:
         """The sample as the pipe-driven box gets it: each value printed
