@@ -25,7 +25,7 @@ FREQ = 16_000_000
 @pytest.fixture(scope="session", autouse=True)
 def built() -> None:
     """The board and its fixtures, built as `make test-hil` would."""
-    subprocess.run(["make", "-s", "--no-print-directory", f"BUILD={BUILD.relative_to(REPO)}", "hil", "hil-fixtures"],
+    subprocess.run(["make", "-s", "--no-print-directory", f"BUILD={BUILD.relative_to(REPO)}", "hil", "hil-fixtures", "sim-lib"],
                    cwd=REPO, check=True, timeout=600)
 
 

@@ -2,10 +2,20 @@
 from __future__ import annotations
 
 import pathlib
+import subprocess
 
 import pytest
 
 from moonloop.mission import load_mission
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_dynamics() -> None:
+    """The simulator integrates with compiled C (sim/pointmass.c): build it
+    as `make test` does (nothing to do when it is up to date)."""
+    root = pathlib.Path(__file__).resolve().parents[2]
+    subprocess.run(["make", "-s", "--no-print-directory", "sim-lib"], cwd=root, check=True,
+                   timeout=300)
 
 
 @pytest.fixture(scope="session")

@@ -20,7 +20,7 @@ from __future__ import annotations
 import functools
 import os
 import pathlib
-from typing import Any, Callable
+from typing import Any
 
 from .. import constants as C
 from .atmosphere import AtmosphereTable
@@ -155,10 +155,9 @@ class Segment:
         self._pm_rk4 = lib.pm_rk4
         self._pm_mass_at = lib.pm_mass_at
 
-    def __reduce__(self) -> tuple[Callable[..., "Segment"], tuple]:
-        return Segment, self._args            # pickled and copied by its inputs
-
     def __deepcopy__(self, memo: dict) -> "Segment":
+        """A copy of a simulator gets an integrator of its own (cffi memory
+        is not copied), on the same (immutable) planet and air."""
         return Segment(*self._args)
 
     def _curve(self, curve: ThrustCurve) -> Curve:
