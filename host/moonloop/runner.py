@@ -78,6 +78,10 @@ class RunOptions:
     check_init: bool = True
     progress: Callable[[float], None] | None = None   # called with T now and then
     progress_every: int = 200         # steps between progress calls
+    # False (campaigns): no per-step records; the transcript keeps INIT,
+    # DIAG, the notes and every block that was not the step's CTRL, and
+    # states.csv its first and last rows. summary.json is the same.
+    step_records: bool = True
 
 
 @dataclass
@@ -285,13 +289,14 @@ class Runner:
             if not ctrl.is_unit:
                 stats.not_unit += 1
             sim.apply(ctrl)
-            row = sim.state_row()
-            row.update(_ctrl_columns(ctrl, latency))
-            for k, v in exchange.cycles.items():
-                row["cycles_" + k] = v
-            for k, v in exchange.actuators.items():
-                row["act_" + k] = v
-            rec.state(row)               # flushed while the next DATA is answered
+            if opt.step_records or not stats.steps:
+                row = sim.state_row()
+                row.update(_ctrl_columns(ctrl, latency))
+                for k, v in exchange.cycles.items():
+                    row["cycles_" + k] = v
+                for k, v in exchange.actuators.items():
+                    row["act_" + k] = v
+                rec.state(row)           # flushed while the next DATA is answered
             stats.steps += 1
             self._last_good_t = data.T
             self._last_good_text = t_text
@@ -315,6 +320,7 @@ class Runner:
         pending: _InFlight | None = None
         ctrl: Ctrl | None = None
         box_t = 0.0
+        first_row = True
         while not sim.finished:
             data = sim.data()
             text = protocol.format_data(data)
@@ -339,12 +345,14 @@ class Runner:
                         pending = self._check_silence(pending, box_t)
                 if sim.advance():
                     break
-            row = sim.state_row()
-            if ctrl is not None:
-                row.update(_ctrl_columns(ctrl, latency if latency is not None else math.nan))
-            for k, v in self.link.last_exchange().actuators.items():
-                row["act_" + k] = v
-            rec.state(row)
+            if opt.step_records or first_row:
+                first_row = False
+                row = sim.state_row()
+                if ctrl is not None:
+                    row.update(_ctrl_columns(ctrl, latency if latency is not None else math.nan))
+                for k, v in self.link.last_exchange().actuators.items():
+                    row["act_" + k] = v
+                rec.state(row)
             if opt.progress is not None and stats.steps and stats.steps % opt.progress_every == 0:
                 opt.progress(data.T)
         if opt.progress is not None:
@@ -358,7 +366,8 @@ class Runner:
         key = float(t_text)
         self._history.on_sent(key)
         self.link.send(wire)
-        self.rec.sent_text(self._now(), text)
+        if self.opt.step_records:
+            self.rec.sent_text(self._now(), text)
         self.stats.data_sent += 1
         self._strays = _Strays()
         return _InFlight(key, t_text, text, box_t, box_t)
@@ -372,7 +381,8 @@ class Runner:
                 continue
             tt = _tt_key(ctrl.tt_text)
             if tt == pending.key:
-                self.rec.received(self._now(), block)
+                if self.opt.step_records:
+                    self.rec.received(self._now(), block)
                 self._history.on_answer(pending.key)
                 self._close_strays()
                 return ctrl
@@ -455,10 +465,11 @@ class Runner:
             self._history.on_sent(key)
             self.link.send(wire)
             sent_at = time.perf_counter()
-            self.rec.sent_text(sent_at - self._t0, text)
-            # The black box is working: flush the last step's records and
-            # this DATA now, off the critical path.
-            self.rec.flush()
+            if opt.step_records:
+                self.rec.sent_text(sent_at - self._t0, text)
+                # The black box is working: flush the last step's records and
+                # this DATA now, off the critical path.
+                self.rec.flush()
             stats.data_sent += 1
             if attempt:
                 stats.resends += 1
@@ -502,7 +513,8 @@ class Runner:
                 continue
             tt = _tt_key(ctrl.tt_text)
             if tt == key:
-                rec.received(self._now(), block)
+                if self.opt.step_records:
+                    rec.received(self._now(), block)
                 self._history.on_answer(key)
                 return ctrl
             kind = self._history.classify(tt)

@@ -212,3 +212,42 @@ def test_summary_json_names_the_link(tmp_path):
     _, run_dir = _fly(DEFAULT, "inprocess", tmp_path, duration=2.0)
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["link"] == "inprocess" and summary["steps"] == 40
+
+
+def _without_wall_clock(summary: dict) -> dict:
+    """summary.json less what the wall clock decides (and the run's name)."""
+    drop = {"wall_time_s", "steps_per_s", "latency", "run_id", "started_utc"}
+    return {k: v for k, v in summary.items() if k not in drop}
+
+
+@pytest.mark.parametrize("mission_path, spec, six_dof, duration", [
+    (DEFAULT, "inprocess", False, None),
+    (ASCENT_6DOF, "inprocess:launcher", True, 10.0)])
+def test_a_campaign_run_without_step_records_has_the_same_summary(tmp_path, mission_path, spec,
+                                                                  six_dof, duration):
+    """RunOptions(step_records=False): the transcript and states.csv lose
+    their per-step lines, summary.json nothing."""
+    mission = load_mission(mission_path)
+    runs = {}
+    for records in (True, False):
+        if six_dof:
+            from moonloop.sim.launcher import RigidLauncher
+            sim = RigidLauncher(mission, end_time=duration)
+        else:
+            sim = Simulator(mission, end_time=duration)
+        result = run_session(mission, sim, make_link(spec, LinkOptions(plant=six_dof)),
+                             SessionConfig(out_dir=tmp_path, run_id=f"records-{records}",
+                                           plots=False, duration_s=duration,
+                                           options=RunOptions(diag=True, step_records=records)))
+        assert result.ok, result.aborted
+        runs[records] = result
+    full, lean = runs[True], runs[False]
+    assert _without_wall_clock(lean.summary) == _without_wall_clock(full.summary)
+    lines = (lean.run_dir / "transcript.txt").read_text().splitlines()
+    assert not any(" > DATA," in line or " < CTRL," in line for line in lines)
+    assert any(" > INIT," in line for line in lines)
+    assert any(" < DIAG," in line for line in lines) == (not six_dof)   # the launcher has none
+    rows = (lean.run_dir / "states.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2                  # header, the first step, the final state
+    full_rows = (full.run_dir / "states.csv").read_text().splitlines()
+    assert rows[0] == full_rows[0] and rows[1] == full_rows[1] and rows[-1] == full_rows[-1]
