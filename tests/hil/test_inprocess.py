@@ -250,4 +250,10 @@ def test_a_campaign_run_without_step_records_has_the_same_summary(tmp_path, miss
     rows = (lean.run_dir / "states.csv").read_text().splitlines()
     assert len(rows) == 1 + 2                  # header, the first step, the final state
     full_rows = (full.run_dir / "states.csv").read_text().splitlines()
-    assert rows[0] == full_rows[0] and rows[1] == full_rows[1] and rows[-1] == full_rows[-1]
+    header = rows[0].split(",")
+    assert header == full_rows[0].split(",")
+    wall = header.index("latency_ms") if "latency_ms" in header else None
+
+    def cells(row: str) -> list[str]:
+        return [c for i, c in enumerate(row.split(",")) if i != wall]
+    assert cells(rows[1]) == cells(full_rows[1]) and cells(rows[-1]) == cells(full_rows[-1])

@@ -11,15 +11,14 @@ SilLink's TICK/ACT lines, with the sample as the float32 the box would have
 parsed and the actuators as the ACT line prints them.
 
 The firmware keeps its state in statics, as on the board, so one loaded
-copy is one black box. Each link loads a private copy of the file (copied
-to a temporary file, loaded, the copy unlinked at once), so any number of
-independent boxes can run side by side in one process."""
+copy is one black box. Each link loads a private copy of the file (an
+anonymous memory file, or a temporary file unlinked at once), so any number
+of independent boxes can run side by side in one process."""
 from __future__ import annotations
 
 import functools
 import os
 import pathlib
-import shutil
 import tempfile
 import time
 from typing import Any
@@ -42,6 +41,7 @@ typedef struct { uint32_t t_us; uint16_t servo_us[4]; int16_t coil_q15[2]; } inp
 typedef struct { uint32_t in_dropped; uint16_t rx_overruns, rx_errors, tx_overruns;
                  uint32_t polls; } inproc_counters;
 int inproc_version(void);
+bool inproc_claim(void);
 const char *inproc_app(void);
 void inproc_start(uint8_t terminator, bool pad, bool plant);
 uint32_t inproc_write(const uint8_t *bytes, uint32_t n);
@@ -71,24 +71,51 @@ def _ffi() -> Any:
     return ffi
 
 
-def load_private_copy(path: pathlib.Path, name: str = "inprocess") -> Any:
-    """A copy of the library of its own (its own statics: its own black box).
-    dlopen() returns the same handle for the same file, so the file is
-    copied first; the copy is unlinked once loaded (the mapping stays)."""
+def load_private_copy(path: pathlib.Path, name: str = "inprocess") -> tuple[Any, int]:
+    """A copy of the library of its own (its own statics: its own black box),
+    and the descriptor that holds it (-1: none; close it after unloading).
+    dlopen() returns the handle it has for a name or a file already loaded,
+    so the bytes are copied first: into an anonymous memory file where the
+    system has them (Linux memfd: nothing on disk, works with a noexec
+    /tmp), kept open while loaded so its name is unique, else into a
+    temporary file unlinked once loaded. The copy must then claim itself
+    (inproc_claim): a copy already in use is never shared."""
     ffi = _ffi()
     if not path.is_file():
         raise LinkError(f"{name}: {path} not found (build it with `make inprocess "
                         f"APP={path.stem.removeprefix('libblackbox-')}`)")
+    image = path.read_bytes()
+    if hasattr(os, "memfd_create"):
+        fd = os.memfd_create("moonloop-box", 0)
+        os.write(fd, image)
+        lib = _dlopen(ffi, f"/proc/self/fd/{fd}", path, name, quiet=True)
+        if lib is not None and _claimed(lib, path, name):
+            return lib, fd
+        os.close(fd)
     fd, copy = tempfile.mkstemp(prefix="moonloop-box-", suffix=".so")
     try:
-        with os.fdopen(fd, "wb") as out, open(path, "rb") as src:
-            shutil.copyfileobj(src, out)
-        try:
-            lib = ffi.dlopen(copy)
-        except OSError as e:
-            raise LinkError(f"{name}: cannot load {path}: {e}") from None
+        with os.fdopen(fd, "wb") as out:
+            out.write(image)
+        lib = _dlopen(ffi, copy, path, name, quiet=False)
     finally:
         os.unlink(copy)
+    if not _claimed(lib, path, name):
+        raise LinkError(f"{name}: the copy of {path} just loaded is already in use by "
+                        "another box (the system shared it)")
+    return lib, -1
+
+
+def _dlopen(ffi: Any, where: str, path: pathlib.Path, name: str, quiet: bool) -> Any:
+    try:
+        return ffi.dlopen(where)
+    except OSError as e:
+        if quiet:
+            return None           # try the next way
+        raise LinkError(f"{name}: cannot load {path}: {e}") from None
+
+
+def _claimed(lib: Any, path: pathlib.Path, name: str) -> bool:
+    """Checks the library is ours and claims its copy (False: in use)."""
     try:
         version = lib.inproc_version()
     except AttributeError:
@@ -97,7 +124,7 @@ def load_private_copy(path: pathlib.Path, name: str = "inprocess") -> Any:
     if version != INPROC_VERSION:
         raise LinkError(f"{name}: {path} speaks in-process version {version}, this "
                         f"package {INPROC_VERSION}: rebuild it with `make inprocess`")
-    return lib
+    return bool(lib.inproc_claim())
 
 
 def _act_duty(q15: int) -> float:
@@ -137,18 +164,20 @@ class InProcessLink(StreamLink):
         self._sample: Any = None
         self._act: Any = None
         self._ffi: Any = None
+        self._holder_fd = -1
 
     # ---- base.Link -------------------------------------------------------------
     def open(self) -> None:
         if self._lib is not None:
             raise LinkError(f"{self.name}: already open")
-        lib = load_private_copy(self.library, self.name)
+        lib, self._holder_fd = load_private_copy(self.library, self.name)
+        self._lib = lib
         built_for = _ffi().string(lib.inproc_app()).decode("ascii", "replace")
         if built_for != self.app:
+            self.close()
             raise LinkError(f"{self.name}: {self.library} holds the {built_for} application, "
                             f"not {self.app}")
         ffi = _ffi()
-        self._lib = lib
         self._out = ffi.new("uint8_t[]", OUT_MAX)
         self._sample = ffi.new("inproc_sample *")
         self._act = ffi.new("inproc_act *")
@@ -165,6 +194,9 @@ class InProcessLink(StreamLink):
                 _ffi().dlclose(lib)
             except (OSError, ValueError):
                 pass                    # nothing left to release
+        if self._holder_fd >= 0:
+            os.close(self._holder_fd)
+            self._holder_fd = -1
 
     def set_sensors(self, sample: SensorSample) -> None:
         if self._lib is None or not self.uses_sensors or self.plant:
@@ -203,6 +235,7 @@ class InProcessLink(StreamLink):
         if lib is None or not self._open:
             raise LinkError(f"{self.name}: not open")
         n = len(block)
+        self._sent_at = time.perf_counter()      # the latency: the box's time to answer
         if self.plant:
             if lib.inproc_write(block, n) != n:
                 raise LinkError(f"{self.name}: {n} bytes do not fit the box's input queue "
@@ -213,7 +246,6 @@ class InProcessLink(StreamLink):
                 got = lib.inproc_exchange(chunk, len(chunk), self._out, OUT_MAX)
                 if got:
                     self._take(got)
-        self._sent_at = time.perf_counter()
 
     def receive(self, timeout_s: float) -> bytes | None:
         """Everything the box sent is here already: look, never wait."""

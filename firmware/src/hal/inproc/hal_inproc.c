@@ -223,6 +223,14 @@ int inproc_version(void)
     return INPROC_VERSION;
 }
 
+bool inproc_claim(void)
+{
+    static bool claimed; /* outside the HAL's state: inproc_start() keeps it */
+    const bool first = !claimed;
+    claimed = true;
+    return first;
+}
+
 const char *inproc_app(void)
 {
     return INPROC_APP_NAME;

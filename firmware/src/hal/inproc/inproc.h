@@ -49,6 +49,9 @@ typedef struct {
 } inproc_counters;
 
 INPROC_API int inproc_version(void);
+/* True the first time it is called in this loaded copy, false after: the
+ * host's check that a copy it loaded is its own, not one already in use. */
+INPROC_API bool inproc_claim(void);
 /* The firmware's application name ("guidance", "launcher"). */
 INPROC_API const char *inproc_app(void);
 /* Power-on: the HAL and app_init(); terminator ends each reply, pad pads
