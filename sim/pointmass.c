@@ -2,10 +2,31 @@
 #include "pointmass.h"
 
 #include <math.h>
+#include <stddef.h>
 
 int pm_version(void)
 {
     return PM_VERSION;
+}
+
+void pm_segment_set(pm_segment *seg, double cda, double t0, double m0, int32_t burning,
+                    double flow, double thrust, double kp, double loss, double ux, double uy,
+                    double uz, const pm_curve *curve, double t_ign, int32_t constant)
+{
+    seg->cda = cda;
+    seg->t0 = t0;
+    seg->m0 = m0;
+    seg->burning = burning;
+    seg->flow = flow;
+    seg->thrust = thrust;
+    seg->kp = kp;
+    seg->loss = loss;
+    seg->u[0] = ux;
+    seg->u[1] = uy;
+    seg->u[2] = uz;
+    seg->curve = curve;
+    seg->t_ign = t_ign;
+    seg->constant = constant || curve == NULL;
 }
 
 /* The index i with times[i] <= tau < times[i + 1] (bisect_right - 1), for

@@ -15,7 +15,7 @@
 #include <stdint.h>
 
 #define PM_API __attribute__((visibility("default")))
-#define PM_VERSION 1
+#define PM_VERSION 2
 
 /* Density and pressure against geometric altitude: two uniform grids of
  * their logarithms (below and above split_m), interpolated linearly; zero
@@ -56,6 +56,12 @@ typedef struct {
 } pm_segment;
 
 PM_API int pm_version(void);
+/* Sets what changes from one segment to the next, in one call (the host
+ * calls it once a segment); curve may be NULL when constant. */
+PM_API void pm_segment_set(pm_segment *seg, double cda, double t0, double m0, int32_t burning,
+                           double flow, double thrust, double kp, double loss, double ux,
+                           double uy, double uz, const pm_curve *curve, double t_ign,
+                           int32_t constant);
 PM_API double pm_curve_factor(const pm_curve *c, double tau);
 PM_API double pm_curve_integral(const pm_curve *c, double tau);
 /* (density, pressure) at alt_m into out[0], out[1]. */

@@ -30,7 +30,7 @@ REPO_ROOT = pathlib.Path(__file__).resolve().parents[3]
 # Found from the package's place in the repository (as the native black
 # box is); MOONLOOP_SIM_LIBRARY names another build.
 DEFAULT_LIBRARY = REPO_ROOT / "build" / "native" / "libmoonsim.so"
-PM_VERSION = 1               # sim/pointmass.h
+PM_VERSION = 2               # sim/pointmass.h
 
 _CDEF = """
 typedef struct {
@@ -47,6 +47,9 @@ typedef struct {
     const pm_curve *curve;
 } pm_segment;
 int pm_version(void);
+void pm_segment_set(pm_segment *seg, double cda, double t0, double m0, int32_t burning,
+                    double flow, double thrust, double kp, double loss, double ux, double uy,
+                    double uz, const pm_curve *curve, double t_ign, int32_t constant);
 double pm_curve_factor(const pm_curve *c, double tau);
 double pm_curve_integral(const pm_curve *c, double tau);
 void pm_air(const pm_atmosphere *a, double alt_m, double out[2]);
@@ -153,6 +156,8 @@ class Segment:
         self._in = ffi.new("double[6]")
         self._out = ffi.new("double[6]")
         self._pm_rk4 = lib.pm_rk4
+        self._pm_set = lib.pm_segment_set
+        self._null = ffi.NULL
         self._pm_mass_at = lib.pm_mass_at
 
     def __deepcopy__(self, memo: dict) -> "Segment":
@@ -171,17 +176,10 @@ class Segment:
             thrust: float = 0.0, kp: float = 0.0, loss: float = 0.0,
             u: tuple[float, float, float] = (0.0, 0.0, 1.0), curve: ThrustCurve | None = None,
             t_ign: float = 0.0) -> None:
-        seg = self._seg
-        seg.cda, seg.t0, seg.m0 = cda, t0, m0
-        seg.flow, seg.thrust, seg.kp, seg.loss = flow, thrust, kp, loss
-        seg.u[0], seg.u[1], seg.u[2] = u
-        seg.t_ign = t_ign
-        seg.burning = 1 if burning else 0
         constant = curve is None or curve.is_constant
-        seg.constant = 1 if constant else 0
-        if not constant:
-            assert curve is not None
-            seg.curve = self._curve(curve).c
+        c_curve = self._null if constant else self._curve(curve).c   # type: ignore[arg-type]
+        self._pm_set(self._seg, cda, t0, m0, 1 if burning else 0, flow, thrust, kp, loss,
+                     u[0], u[1], u[2], c_curve, t_ign, 1 if constant else 0)
 
     def rk4(self, t0: float, s: tuple, h: float) -> tuple:
         """One RK4 step of h seconds from (t0, s = x, y, z, vx, vy, vz)."""
