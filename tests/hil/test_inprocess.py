@@ -257,3 +257,25 @@ def test_a_campaign_run_without_step_records_has_the_same_summary(tmp_path, miss
     def cells(row: str) -> list[str]:
         return [c for i, c in enumerate(row.split(",")) if i != wall]
     assert cells(rows[1]) == cells(full_rows[1]) and cells(rows[-1]) == cells(full_rows[-1])
+
+
+def test_the_same_seed_loses_the_same_blocks_both_ways(tmp_path):
+    """Network emulation with a seed (losses only: no wall-clock delays):
+    the same blocks are lost and resent, and the box answers the same."""
+    from moonloop.transports import NetemConfig
+    mission = load_mission(DEFAULT)
+    runs = {}
+    for spec in ("sil", "inprocess"):
+        link = make_link(spec, LinkOptions(net=NetemConfig(0.0, 0.0, 0.05, 4)))
+        result = run_session(mission, Simulator(mission, end_time=10.0), link, SessionConfig(
+            out_dir=tmp_path, run_id=spec, plots=False, duration_s=10.0,
+            options=RunOptions(timeout_s=0.1, retries=3, diag=True)))
+        assert result.ok, result.aborted
+        runs[spec] = result
+    a, b = runs["sil"], runs["inprocess"]
+    assert a.summary["blocks"]["resends"] > 5            # the losses happened
+    assert {k: a.summary["blocks"][k] for k in ("net_lost_up", "net_lost_down", "resends")} == \
+        {k: b.summary["blocks"][k] for k in ("net_lost_up", "net_lost_down", "resends")}
+    ctrls = [[line.split(" ", 1)[1] for line in (r.run_dir / "transcript.txt").read_text()
+              .splitlines() if " < CTRL," in line] for r in (a, b)]
+    assert ctrls[0] == ctrls[1] and len(ctrls[0]) == 200
