@@ -279,3 +279,26 @@ def test_the_same_seed_loses_the_same_blocks_both_ways(tmp_path):
     ctrls = [[line.split(" ", 1)[1] for line in (r.run_dir / "transcript.txt").read_text()
               .splitlines() if " < CTRL," in line] for r in (a, b)]
     assert ctrls[0] == ctrls[1] and len(ctrls[0]) == 200
+
+
+def test_many_boxes_open_and_reopened_each_count_their_own_blocks():
+    """Loaded, closed and loaded again in any order (descriptor numbers and
+    temporary names come back): each box still counts only its own DIAGs."""
+    def diags(link: InProcessLink, n: int) -> float:
+        for _ in range(n):
+            _answers(link, protocol.DIAG_REQUEST)
+        return protocol.parse_diag(_answers(link, protocol.DIAG_REQUEST)).values["blocks_ok"]
+
+    boxes = [InProcessLink() for _ in range(6)]
+    try:
+        for box in boxes:
+            box.open()
+        boxes[1].close()
+        boxes[3].close()
+        boxes[1].open()                     # takes a freed descriptor again
+        boxes[3].open()
+        counts = [diags(box, i) for i, box in enumerate(boxes)]
+        assert counts == [i + 1 for i in range(6)]
+    finally:
+        for box in boxes:
+            box.close()

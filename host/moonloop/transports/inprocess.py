@@ -23,6 +23,7 @@ import tempfile
 import time
 from typing import Any
 
+from ..protocol import BlockSplitter
 from .base import ActuatorReadback, Exchange, LinkError, SensorSample, StepClock
 from .stream import StreamLink
 
@@ -183,6 +184,9 @@ class InProcessLink(StreamLink):
         self._act = ffi.new("inproc_act *")
         self._clock = StepClock()
         self._ffi = ffi
+        self._splitter = BlockSplitter()      # a reopened link starts afresh
+        self._ready.clear()
+        self._sent_at = None
         lib.inproc_start(self._terminator, self._pad, self.plant)
         super().open()
 
