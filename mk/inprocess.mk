@@ -18,6 +18,12 @@ SIM_LIB := $(NATIVE_DIR)/libmoonsim.so
 SIM_SRCS := $(wildcard sim/*.c)
 SIM_CFLAGS := $(WARN) -O2 -g -fPIC -fvisibility=hidden -ffp-contract=off
 
+# The in-process HAL's unit test (tests/firmware/test_inproc.c, run by
+# `make test-firmware` under ASan and UBSan) links the guidance application.
+TEST_SRCS_inproc := $(INPROC_HAL_SRCS) $(filter-out $(FW_LAWS),$(FW_CORE_SRCS)) \
+                    $(FW)/src/control/law_guidance.c
+TEST_DEFS_inproc := -DINPROC_APP_NAME='"guidance"'
+
 inprocess: $(INPROC_LIB) $(SIM_LIB)
 
 sim-lib: $(SIM_LIB)
