@@ -24,9 +24,12 @@ FREQ = 16_000_000
 
 @pytest.fixture(scope="session", autouse=True)
 def built() -> None:
-    """The board and its fixtures, built as `make test-hil` would."""
-    subprocess.run(["make", "-s", "--no-print-directory", f"BUILD={BUILD.relative_to(REPO)}", "hil", "hil-fixtures", "sim-lib"],
+    """The board and its fixtures, built as `make test-hil` would, and the
+    simulator's compiled dynamics where the package finds them (build/)."""
+    subprocess.run(["make", "-s", "--no-print-directory", f"BUILD={BUILD.relative_to(REPO)}", "hil", "hil-fixtures"],
                    cwd=REPO, check=True, timeout=600)
+    subprocess.run(["make", "-s", "--no-print-directory", "sim-lib"], cwd=REPO, check=True,
+                   timeout=600)
 
 
 def _need(path: Path, how: str) -> Path:
