@@ -17,11 +17,12 @@ PY := $(VENV)/bin/python
 DEPS_STAMP := $(VENV)/.moonloop-installed
 
 APP ?= guidance
-ifeq ($(filter $(APP),guidance launcher),)
-$(error APP=$(APP): the applications are guidance and launcher)
+ifeq ($(filter $(APP),guidance launcher satellite),)
+$(error APP=$(APP): the applications are guidance, launcher and satellite)
 endif
 # guidance keeps the contract paths build/avr/ and build/native/blackbox;
-# launcher builds in build/avr-launcher/ and build/native/blackbox-launcher.
+# launcher builds in build/avr-launcher/ and build/native/blackbox-launcher,
+# satellite in build/avr-satellite/ and build/native/blackbox-satellite.
 ifeq ($(APP),guidance)
 APP_TAG :=
 else

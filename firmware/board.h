@@ -91,5 +91,20 @@
  * (pin 9) high, LIS331HH datasheet "I2C operation" with SA0 low). */
 #define BOARD_ITG3200_ADDR 0x69u
 #define BOARD_LIS331HH_ADDR 0x18u
+/* HMC5883L magnetometer (the satellite's optional configuration): the
+ * datasheet's fixed 7-bit address (0x3C write, 0x3D read). */
+#define BOARD_HMC5883L_ADDR 0x1Eu
+
+/* Constant tables kept in flash: on the AVR a plain const table is copied
+ * into RAM at start-up (.data); BOARD_ROM puts it in program memory and
+ * BOARD_ROM_I16 reads one int16_t entry back. Elsewhere both are plain. */
+#if defined(__AVR__)
+#include <avr/pgmspace.h>
+#define BOARD_ROM PROGMEM
+#define BOARD_ROM_I16(p) ((int16_t)pgm_read_word(p))
+#else
+#define BOARD_ROM
+#define BOARD_ROM_I16(p) (*(p))
+#endif
 
 #endif

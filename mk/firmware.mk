@@ -12,6 +12,12 @@ APP_DEFS_guidance :=
 APP_DEFS_launcher := -DAPP_WITH_DIAG=0 -DAPP_WITH_ACTS=0 -DAPP_WITH_COILS=0 -DAPP_WITH_PAD=0 \
                      -DPROTO_WITH_CTRL=0 -DPROTO_WITH_DIAG=0 -DPROTO_WITH_ACTS=0 \
                      -DITG3200_WITH_TEMPERATURE=0
+# The satellite: the coils on, the magnetometer and DATA's T in, the
+# diagnostics out (as the launcher), and Timer0's postscaler for its 100 ms tick.
+APP_DEFS_satellite := -DAPP_WITH_DIAG=0 -DAPP_WITH_ACTS=0 -DAPP_WITH_PAD=0 \
+                      -DPROTO_WITH_CTRL=0 -DPROTO_WITH_DIAG=0 -DPROTO_WITH_ACTS=0 \
+                      -DITG3200_WITH_TEMPERATURE=0 -DAPP_WITH_MAG=1 -DAPP_WITH_DATA_TIME=1 \
+                      -DHAL_TICK_WITH_POSTSCALER=1
 APP_DEFS := $(APP_DEFS_$(APP))
 # Per application and MCU, AVR only (the native build keeps the defaults):
 # the launcher on the 168 trades speed it does not need at 115200 baud for

@@ -23,6 +23,22 @@
 #include "hal/hal.h"
 #include "proto/proto.h"
 
+/* The satellite's additions (docs/control.md), 0 elsewhere: the HMC5883L
+ * read when the law asks (law_mag_due), and DATA's T converted to a float
+ * from its text (data[PROTO_DATA_T]) for a law that needs the time. */
+#ifndef APP_WITH_MAG
+#define APP_WITH_MAG 0
+#endif
+#ifndef APP_WITH_DATA_TIME
+#define APP_WITH_DATA_TIME 0
+#endif
+#if APP_WITH_MAG
+#include "drivers/hmc5883l.h"
+#endif
+#if APP_WITH_DATA_TIME
+#include "proto/proto_num.h"
+#endif
+
 /* Blocks an application can compile out to make room (docs/control.md). */
 #ifndef APP_WITH_DIAG
 #define APP_WITH_DIAG 1
@@ -86,6 +102,9 @@ typedef struct {
     uint16_t twi_errors;
     itg3200 gyro;
     lis331hh accel;
+#if APP_WITH_MAG
+    hmc5883l mag;
+#endif
 #if APP_WITH_DIAG
     itg3200_sample gyro_sample;     /* the last samples, for DIAG */
     lis331hh_sample accel_sample;
@@ -150,6 +169,11 @@ static void app_probe_sensors(void)
         lis331hh_init(&s_app.accel, BOARD_LIS331HH_ADDR, LIS331HH_FS_6G) != HAL_OK) {
         APP_COUNT(s_app.twi_errors);
     }
+#if APP_WITH_MAG
+    if (!s_app.mag.ready) {
+        (void)hmc5883l_init(&s_app.mag, BOARD_HMC5883L_ADDR); /* optional: no error counted */
+    }
+#endif
     s_app.steps_since_probe = 0;
 }
 
@@ -240,14 +264,46 @@ LAW_NOINLINE static void app_on_tick(void)
     imu.valid = app_read_sensors(g, a);
     memcpy(imu.rate_rad_s, g->rate_rad_s, sizeof imu.rate_rad_s);
     memcpy(imu.accel_m_s2, a->accel_m_s2, sizeof imu.accel_m_s2);
+#if APP_WITH_MAG
+    if (law_mag_due()) {
+        hmc5883l_sample ms;
+        law_mag_sample mag;
+        memset(&ms, 0, sizeof ms);
+        mag.valid = hmc5883l_read(&s_app.mag, &ms) == HAL_OK;
+        memcpy(mag.field_T, ms.field_T, sizeof mag.field_T);
+        law_mag(&mag);
+    }
+#endif
     law_tick(&imu, (float)law_tick_period_us() * 1e-6f);
     app_write_actuators();
 }
 
 /* ---- blocks ------------------------------------------------------------- */
 
+#if APP_WITH_DATA_TIME
+/* DATA's T from its text (at most PROTO_TT_MAX characters), NaN when it is
+ * not a plain number. */
+static void app_data_time(void)
+{
+    proto_num n;
+    proto_num_reset(&n);
+    float t = NAN;
+    bool ok = true;
+    for (const char *c = s_app.parser.msg.data.tt; ok && *c != '\0'; c++) {
+        ok = proto_num_feed(&n, (uint8_t)*c);
+    }
+    if (!ok || !proto_num_finish(&n, &t)) {
+        t = NAN;
+    }
+    s_app.parser.msg.data.f[PROTO_DATA_T] = t;
+}
+#endif
+
 static void app_compute_reply(void)
 {
+#if APP_WITH_DATA_TIME
+    app_data_time();
+#endif
     law_compute(s_app.parser.msg.data.f, &s_app.reply.ctrl);
     s_app.reply.computed = true;
 }

@@ -1,7 +1,7 @@
 /* law.h: the seam between the black box's shell (app/) and its control law.
  *
- * A build links exactly one law (make firmware APP=guidance|launcher):
- * control/law_guidance.c or control/law_launcher.c. A law makes no HAL and
+ * A build links exactly one law (make firmware APP=guidance|launcher|
+ * satellite): control/law_guidance.c, law_launcher.c or law_satellite.c. A law makes no HAL and
  * no protocol calls; it sees DATA's fields as floats, the IMU's samples in
  * body axes and the time step, and it answers with CTRL's fields and the
  * actuators' commands. docs/control.md describes the seam and the laws.
@@ -52,6 +52,14 @@ typedef struct {
     bool valid;              /* both reads succeeded */
 } law_imu_sample;
 
+/* One magnetometer sample (APP_WITH_MAG builds: the satellite), sensor
+ * axes = body axes, tesla; valid false when the read failed or no part
+ * answered. */
+typedef struct {
+    float field_T[3];
+    bool valid;
+} law_mag_sample;
+
 /* The DATA field whose end triggers the early reply (PROTO_DATA_*). */
 uint8_t law_last_data_field(void);
 /* The DATA fields the law reads, as a PROTO_FIELD() mask: the parser checks
@@ -69,5 +77,10 @@ void law_accept(const float *data, const law_ctrl *ctrl);
 /* One inner-loop step of dt_s seconds with this IMU sample. */
 void law_tick(const law_imu_sample *imu, float dt_s);
 void law_outputs(law_actuators *out);
+/* APP_WITH_MAG builds only. Before each tick the shell asks whether the law
+ * wants the magnetometer read now (its coils have been off long enough);
+ * if so it reads it and hands the sample over before law_tick(). */
+bool law_mag_due(void);
+void law_mag(const law_mag_sample *mag);
 
 #endif
