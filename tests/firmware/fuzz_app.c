@@ -119,6 +119,7 @@ static void fuzz_expect_replies(const uint8_t *wire, size_t size)
 static void fuzz_set_sensors(const uint8_t *bytes)
 {
     posix_sensor_sample s;
+    memset(&s, 0, sizeof s); /* no magnetometer field */
     for (size_t i = 0; i < 3; i++) {
         s.gyro_rad_s[i] = fuzz_finite(bytes + 4 * i);
         s.accel_m_s2[i] = fuzz_finite(bytes + 4 * (i + 3));

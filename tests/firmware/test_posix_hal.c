@@ -41,7 +41,7 @@ static int fresh_hal(void **state)
 
 static posix_sensor_sample sample_of(float gx, float gy, float gz, float ax, float ay, float az, float t)
 {
-    posix_sensor_sample s = {{gx, gy, gz}, {ax, ay, az}, t};
+    posix_sensor_sample s = {{gx, gy, gz}, {ax, ay, az}, t, {0.0f, 0.0f, 0.0f}, false};
     return s;
 }
 
@@ -570,7 +570,7 @@ static void test_tick_line_parses(void **state)
     assert_string_equal(posix_sensors_parse_tick("TICK,5,1,2,3,4,5,6", &t, &s),
                         "fewer than 8 fields");
     assert_string_equal(posix_sensors_parse_tick("TICK,5,1,2,3,4,5,6,7,8", &t, &s),
-                        "more than 8 fields");
+                        "9 or 10 fields: 8, or 11 with the magnetometer's three");
     assert_string_equal(posix_sensors_parse_tick("TICK,5", &t, &s), "fewer than 8 fields");
 }
 

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #define SENSORS_FIELDS 7
+#define SENSORS_MAG_FIELDS 3    /* TICK only: the magnetometer's field, optional */
 #define SENSORS_REPORT_MAX 5u   /* bad lines reported on stderr, then only counted */
 
 static const char *sensors_parse_number(const char **p, float *out)
@@ -32,33 +33,43 @@ static const char *sensors_parse_number(const char **p, float *out)
     return NULL;
 }
 
-/* The seven sensor fields after the header, to the end of the line. */
-static const char *sensors_parse_fields(const char *p, posix_sensor_sample *out)
+/* The seven sensor fields after the header, to the end of the line, and
+ * with_mag: optionally three more, the magnetometer's (all three or none). */
+static const char *sensors_parse_fields(const char *p, posix_sensor_sample *out, bool with_mag)
 {
-    float v[SENSORS_FIELDS];
-    for (int i = 0; i < SENSORS_FIELDS; i++) {
-        const char *problem = sensors_parse_number(&p, &v[i]);
+    float v[SENSORS_FIELDS + SENSORS_MAG_FIELDS];
+    const int most = with_mag ? SENSORS_FIELDS + SENSORS_MAG_FIELDS : SENSORS_FIELDS;
+    int n = 0;
+    for (;;) {
+        const char *problem = sensors_parse_number(&p, &v[n]);
         if (problem != NULL) {
             return problem;
         }
-        if (i < SENSORS_FIELDS - 1) {
-            if (*p != ',') {
-                return *p == '\0' ? "fewer than 7 fields" : "a field is not a number";
-            }
-            p++;
+        n++;
+        if (*p == '\0') {
+            break;
         }
+        if (*p != ',') {
+            return "a field is not a number";
+        }
+        if (n == most) {
+            return with_mag ? "more than 10 sensor fields" : "more than 7 fields";
+        }
+        p++;
     }
-    if (*p == ',') {
-        return "more than 7 fields";
+    if (n < SENSORS_FIELDS) {
+        return "fewer than 7 fields";
     }
-    if (*p != '\0') {
-        return "a field is not a number";
+    if (n != SENSORS_FIELDS && n != most) {
+        return "the magnetometer takes three fields (7 or 10 sensor fields)";
     }
     for (int i = 0; i < 3; i++) {
         out->gyro_rad_s[i] = v[i];
         out->accel_m_s2[i] = v[3 + i];
+        out->mag_T[i] = n == most && with_mag ? v[SENSORS_FIELDS + i] : 0.0f;
     }
     out->temp_c = v[6];
+    out->has_mag = with_mag && n == most;
     return NULL;
 }
 
@@ -68,7 +79,7 @@ const char *posix_sensors_parse_line(const char *line, posix_sensor_sample *out)
     if (strncmp(line, header, sizeof header - 1u) != 0) {
         return "the line does not start with SENS,";
     }
-    return sensors_parse_fields(line + sizeof header - 1u, out);
+    return sensors_parse_fields(line + sizeof header - 1u, out, false);
 }
 
 const char *posix_sensors_parse_tick(const char *line, uint32_t *t_us, posix_sensor_sample *out)
@@ -90,11 +101,13 @@ const char *posix_sensors_parse_tick(const char *line, uint32_t *t_us, posix_sen
     if (*end != ',') {
         return *end == '\0' ? "fewer than 8 fields" : "t_us is not a whole number";
     }
-    const char *problem = sensors_parse_fields(end + 1, out);
+    const char *problem = sensors_parse_fields(end + 1, out, true);
     if (problem != NULL) {
-        return strcmp(problem, "fewer than 7 fields") == 0   ? "fewer than 8 fields"
-               : strcmp(problem, "more than 7 fields") == 0 ? "more than 8 fields"
-                                                             : problem;
+        return strcmp(problem, "fewer than 7 fields") == 0          ? "fewer than 8 fields"
+               : strcmp(problem, "more than 10 sensor fields") == 0 ? "more than 11 fields"
+               : strcmp(problem, "the magnetometer takes three fields (7 or 10 sensor fields)") == 0
+                   ? "9 or 10 fields: 8, or 11 with the magnetometer's three"
+                   : problem;
     }
     *t_us = (uint32_t)t;
     return NULL;

@@ -10,8 +10,12 @@
  *
  * With the virtual clock (main.c's --readback) the source takes TICK lines
  * instead, one at a time (docs/physical-loop.md):
- *     TICK,t_us,gx,gy,gz,ax,ay,az,temp_c
- * t_us a whole number of microseconds since the box started (0..2^32-1).
+ *     TICK,t_us,gx,gy,gz,ax,ay,az,temp_c[,bx,by,bz]
+ * t_us a whole number of microseconds since the box started (0..2^32-1);
+ * bx, by, bz (optional, all three or none) the magnetometer's field in
+ * tesla, sensor axes: with them the virtual HMC5883L answers on the bus
+ * (vbus.h), without them it does not (no magnetometer in this
+ * configuration).
  * posix_sensors_poll() then stops after each TICK line and leaves the rest
  * of what it read for the next call, so each TICK gets its own answer.
  */
@@ -26,6 +30,8 @@ typedef struct {
     float gyro_rad_s[3];
     float accel_m_s2[3];
     float temp_c;
+    float mag_T[3];            /* the magnetometer's field (TICK's optional fields) */
+    bool has_mag;              /* false: no magnetometer on the bus */
 } posix_sensor_sample;
 
 #define POSIX_SENSORS_LINE_MAX 256u

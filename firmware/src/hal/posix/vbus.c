@@ -38,6 +38,22 @@
 #define LIS_SUB_AUTO_INC 0x80u
 #define LIS_G0 9.80665
 
+/* HMC5883L (Honeywell datasheet Rev E: register list, configuration B's
+ * gain table, the mode register, the data output registers). */
+#define HMC_CRA 0x00u
+#define HMC_CRB 0x01u
+#define HMC_MODE 0x02u
+#define HMC_DATA 0x03u                   /* X MSB, X LSB, Z MSB, Z LSB, Y MSB, Y LSB */
+#define HMC_DATA_LAST 0x08u
+#define HMC_STATUS 0x09u
+#define HMC_ID_A 0x0Au
+#define HMC_LAST 0x0Cu
+#define HMC_MODE_MASK 0x03u
+#define HMC_MODE_CONTINUOUS 0x00u
+#define HMC_MODE_SINGLE 0x01u
+#define HMC_MODE_IDLE 0x03u
+#define HMC_OVERFLOW (-4096)
+
 static const double rad_to_deg = 57.29577951308232;
 
 static int16_t vbus_saturate(double value, double lo, double hi)
@@ -70,9 +86,26 @@ int16_t posix_lis331hh_accel_raw(float m_s2, uint8_t fs)
     return (int16_t)(d * 16); /* left-justified: the low 4 bits read 0 */
 }
 
+int16_t posix_hmc5883l_field_raw(float tesla, uint8_t gain_code)
+{
+    static const double lsb_per_gauss[8] = {1370.0, 1090.0, 820.0, 660.0,
+                                            440.0, 390.0, 330.0, 230.0};
+    double counts = round((double)tesla * 1.0e4 * lsb_per_gauss[gain_code & 7u]);
+    if (counts < -2048.0 || counts > 2047.0) {
+        return HMC_OVERFLOW; /* the ADC's overflow reading */
+    }
+    return (int16_t)counts;
+}
+
 void posix_vbus_reset(posix_vbus *bus)
 {
     memset(bus, 0, sizeof *bus);
+    bus->hmc[HMC_CRA] = 0x10u;           /* power-on: 15 Hz, one sample, normal */
+    bus->hmc[HMC_CRB] = 0x20u;           /* gain 1 (1090 LSb/Gauss) */
+    bus->hmc[HMC_MODE] = HMC_MODE_SINGLE;
+    bus->hmc[HMC_ID_A] = 'H';
+    bus->hmc[HMC_ID_A + 1u] = '4';
+    bus->hmc[HMC_ID_A + 2u] = '3';
     bus->itg[ITG_WHO_AM_I] = ITG_POWER_ON_ID;
     bus->lis[LIS_WHO_AM_I] = LIS_ID;
     bus->lis[LIS_CTRL_REG1] = LIS_CTRL_REG1_POWER_ON;
@@ -172,6 +205,49 @@ static hal_status lis_write(posix_vbus *bus, uint8_t sub, uint8_t value)
     return HAL_OK; /* other registers are read-only here: ignored */
 }
 
+/* ---- HMC5883L ------------------------------------------------------------ */
+/* One measurement of the field shown now into the data registers (X, Z, Y). */
+static void hmc_measure(posix_vbus *bus)
+{
+    static const uint8_t axis_at[3] = {0u, 4u, 2u}; /* x, y, z: offsets from HMC_DATA */
+    const uint8_t gain = (uint8_t)(bus->hmc[HMC_CRB] >> 5);
+    for (uint8_t axis = 0; axis < 3u; axis++) {
+        uint16_t u = (uint16_t)posix_hmc5883l_field_raw(bus->sample.mag_T[axis], gain);
+        bus->hmc[HMC_DATA + axis_at[axis]] = (uint8_t)(u >> 8);
+        bus->hmc[HMC_DATA + axis_at[axis] + 1u] = (uint8_t)u;
+    }
+    bus->hmc[HMC_STATUS] = 0x01u; /* RDY */
+}
+
+static hal_status hmc_read(posix_vbus *bus, uint8_t reg, uint8_t *buf, uint8_t len)
+{
+    /* Continuous mode: the registers hold the latest measurement of the
+     * field shown (the host's sample stands for the whole step). */
+    if ((bus->hmc[HMC_MODE] & HMC_MODE_MASK) == HMC_MODE_CONTINUOUS) {
+        hmc_measure(bus);
+    }
+    for (uint8_t i = 0; i < len; i++) {
+        buf[i] = reg <= HMC_LAST ? bus->hmc[reg] : 0u;
+        /* the pointer: 08 rolls back to 03, past 12 to 00 */
+        reg = reg == HMC_DATA_LAST ? HMC_DATA : (reg >= HMC_LAST ? 0u : (uint8_t)(reg + 1u));
+    }
+    return HAL_OK;
+}
+
+static hal_status hmc_write(posix_vbus *bus, uint8_t reg, uint8_t value)
+{
+    if (reg == HMC_CRA || reg == HMC_CRB) {
+        bus->hmc[reg] = value;
+    } else if (reg == HMC_MODE) {
+        bus->hmc[reg] = value;
+        if ((value & HMC_MODE_MASK) == HMC_MODE_SINGLE) {
+            hmc_measure(bus); /* one measurement, then the chip sleeps */
+            bus->hmc[HMC_MODE] = (uint8_t)((value & ~HMC_MODE_MASK) | HMC_MODE_IDLE);
+        }
+    }
+    return HAL_OK; /* the rest is read-only: ignored */
+}
+
 /* ---- the bus --------------------------------------------------------------- */
 hal_status posix_vbus_read(posix_vbus *bus, uint8_t address, uint8_t sub,
                            uint8_t *buf, uint8_t len)
@@ -181,6 +257,9 @@ hal_status posix_vbus_read(posix_vbus *bus, uint8_t address, uint8_t sub,
     }
     if (address == BOARD_LIS331HH_ADDR) {
         return lis_read(bus, sub, buf, len);
+    }
+    if (address == BOARD_HMC5883L_ADDR && bus->sample.has_mag) {
+        return hmc_read(bus, sub, buf, len);
     }
     return HAL_ERR_NACK_ADDR;
 }
@@ -192,6 +271,9 @@ hal_status posix_vbus_write(posix_vbus *bus, uint8_t address, uint8_t sub, uint8
     }
     if (address == BOARD_LIS331HH_ADDR) {
         return lis_write(bus, sub, value);
+    }
+    if (address == BOARD_HMC5883L_ADDR && bus->sample.has_mag) {
+        return hmc_write(bus, sub, value);
     }
     return HAL_ERR_NACK_ADDR;
 }
