@@ -207,6 +207,8 @@ bool mb_board_open(mb_board *b, const mb_config *cfg, char *err, size_t errlen)
     mb_i2c_attach(&b->gyro.bus, avr);
     mb_lis331hh_init(&b->accel, avr, MB_LIS331HH_ADDR);
     mb_i2c_attach(&b->accel.bus, avr);
+    mb_hmc5883l_init(&b->mag, avr, MB_HMC5883L_ADDR);
+    mb_i2c_attach(&b->mag.bus, avr);
     mb_acts_attach(&b->acts, avr);
     if (cfg->vcd && !mb_vcd_start(b, err, errlen))
         return false;

@@ -10,6 +10,7 @@
 #include "sim_vcd_file.h"
 
 #include "mb_acts.h"
+#include "mb_hmc5883l.h"
 #include "mb_itg3200.h"
 #include "mb_lis331hh.h"
 #include "mb_twi.h"
@@ -17,6 +18,7 @@
 
 #define MB_ITG3200_ADDR 0x69u  /* firmware/board.h BOARD_ITG3200_ADDR */
 #define MB_LIS331HH_ADDR 0x18u /* firmware/board.h BOARD_LIS331HH_ADDR */
+#define MB_HMC5883L_ADDR 0x1Eu /* firmware/board.h BOARD_HMC5883L_ADDR */
 
 typedef struct {
     const char *mcu;       /* "atmega328p" or "atmega168" */
@@ -45,6 +47,7 @@ typedef struct {
     mb_twi twi;
     mb_itg3200 gyro;
     mb_lis331hh accel;
+    mb_hmc5883l mag;       /* on the bus only while the host gives it a field */
     mb_acts acts;
     avr_vcd_t vcd;
     bool vcd_on;

@@ -181,9 +181,9 @@ static void mb_cmd_run(mb_board *b, char **argv, unsigned argc, FILE *out)
     mb_reply_exchange(b, out, b->uart.terminators > 0, NULL);
 }
 
-static bool mb_parse_sensor_values(char **argv, double v[7], FILE *out, const char *cmd)
+static bool mb_parse_values(char **argv, double *v, unsigned count, FILE *out, const char *cmd)
 {
-    for (unsigned i = 0; i < 7; i++) {
+    for (unsigned i = 0; i < count; i++) {
         if (!mb_parse_double(argv[i], &v[i])) {
             char what[64];
             snprintf(what, sizeof what, "%s: '%%s' is not a number", cmd);
@@ -194,10 +194,22 @@ static bool mb_parse_sensor_values(char **argv, double v[7], FILE *out, const ch
     return true;
 }
 
-static void mb_set_parts(mb_board *b, const double v[7])
+static bool mb_parse_sensor_values(char **argv, double v[7], FILE *out, const char *cmd)
+{
+    return mb_parse_values(argv, v, 7, out, cmd);
+}
+
+static bool mb_parse_mag_values(char **argv, double v[3], FILE *out, const char *cmd)
+{
+    return mb_parse_values(argv, v, 3, out, cmd);
+}
+
+/* v[7..9], the magnetometer's field, when with_mag; else no magnetometer. */
+static void mb_set_parts(mb_board *b, const double v[10], bool with_mag)
 {
     mb_itg3200_set(&b->gyro, v, v[6]);
     mb_lis331hh_set(&b->accel, v + 3);
+    mb_hmc5883l_set(&b->mag, with_mag ? v + 7 : NULL);
 }
 
 /* The cycle a step of `cycles` ends at: the last step's target when the
@@ -209,21 +221,26 @@ static uint64_t mb_step_target(const mb_session *s, uint64_t cycles)
     return base + cycles;
 }
 
-/* step CYCLES GX GY GZ AX AY AZ TEMP HEX|-: one physics step in one round
- * trip. The parts show the values, the bytes join the receive queue (fed at
- * the line rate, on across later steps if need be), the core runs CYCLES. */
+/* step CYCLES GX GY GZ AX AY AZ TEMP [BX BY BZ] HEX|-: one physics step in
+ * one round trip. The parts show the values (BX BY BZ, tesla: the
+ * magnetometer's field; without them it is off the bus), the bytes join the
+ * receive queue (fed at the line rate, on across later steps if need be),
+ * the core runs CYCLES. */
 static void mb_cmd_step(mb_session *s, char **argv, unsigned argc, FILE *out)
 {
     mb_board *b = s->board;
     uint64_t cycles;
-    double v[7];
-    if (argc != 10 || !mb_parse_u64(argv[1], &cycles)) {
-        mb_reply_error(out, "usage: step CYCLES GX GY GZ AX AY AZ TEMP HEX|-", NULL);
+    double v[10];
+    const bool with_mag = argc == 13;
+    if ((argc != 10 && !with_mag) || !mb_parse_u64(argv[1], &cycles)) {
+        mb_reply_error(out, "usage: step CYCLES GX GY GZ AX AY AZ TEMP [BX BY BZ] HEX|-", NULL);
         return;
     }
-    if (!mb_check_cycles(b, cycles, out) || !mb_parse_sensor_values(argv + 2, v, out, "step"))
+    if (!mb_check_cycles(b, cycles, out) || !mb_parse_sensor_values(argv + 2, v, out, "step") ||
+        (with_mag && !mb_parse_mag_values(argv + 9, v + 7, out, "step")))
         return;
-    long n = mb_unhex(argv[9]);
+    char *payload = argv[argc - 1];
+    long n = mb_unhex(payload);
     if (n < 0) {
         mb_reply_error(out, "step: bytes must be hex digit pairs (or - for none)", NULL);
         return;
@@ -232,9 +249,9 @@ static void mb_cmd_step(mb_session *s, char **argv, unsigned argc, FILE *out)
         mb_reply_error(out, "step: more bytes than the board's receive queue has room for", NULL);
         return;
     }
-    mb_set_parts(b, v);
+    mb_set_parts(b, v, with_mag);
     mb_uart_take(&b->uart);
-    mb_uart_queue(&b->uart, (const uint8_t *)argv[9], (uint32_t)n);
+    mb_uart_queue(&b->uart, (const uint8_t *)payload, (uint32_t)n);
     uint64_t target = mb_step_target(s, cycles);
     if (!mb_board_run(b, target, NULL, NULL)) {
         s->step_end = 0;
@@ -245,17 +262,20 @@ static void mb_cmd_step(mb_session *s, char **argv, unsigned argc, FILE *out)
     mb_reply_exchange(b, out, b->uart.terminators > 0, &target);
 }
 
-/* sensors GX GY GZ AX AY AZ TEMP: rad/s, m/s^2, deg C */
+/* sensors GX GY GZ AX AY AZ TEMP [BX BY BZ]: rad/s, m/s^2, deg C, tesla */
 static void mb_cmd_sensors(mb_board *b, char **argv, unsigned argc, FILE *out)
 {
-    double v[7];
-    if (argc != 8) {
-        mb_reply_error(out, "usage: sensors GX GY GZ AX AY AZ TEMP (rad/s, m/s^2, C)", NULL);
+    double v[10];
+    const bool with_mag = argc == 11;
+    if (argc != 8 && !with_mag) {
+        mb_reply_error(out, "usage: sensors GX GY GZ AX AY AZ TEMP [BX BY BZ] (rad/s, m/s^2, C, T)",
+                       NULL);
         return;
     }
-    if (!mb_parse_sensor_values(argv + 1, v, out, "sensors"))
+    if (!mb_parse_sensor_values(argv + 1, v, out, "sensors") ||
+        (with_mag && !mb_parse_mag_values(argv + 8, v + 7, out, "sensors")))
         return;
-    mb_set_parts(b, v);
+    mb_set_parts(b, v, with_mag);
     mb_reply_ok(b, out);
 }
 
@@ -273,20 +293,22 @@ static void mb_cmd_stack(mb_board *b, char **argv, unsigned argc, FILE *out)
     fflush(out);
 }
 
-/* fault gyro|accel none|absent|stuck|nack */
+/* fault gyro|accel|mag none|absent|stuck|nack */
 static void mb_cmd_fault(mb_board *b, char **argv, unsigned argc, FILE *out)
 {
     mb_fault f;
     if (argc != 3 || !mb_fault_parse(argv[2], &f)) {
-        mb_reply_error(out, "usage: fault gyro|accel none|absent|stuck|nack", NULL);
+        mb_reply_error(out, "usage: fault gyro|accel|mag none|absent|stuck|nack", NULL);
         return;
     }
     if (strcmp(argv[1], "gyro") == 0)
         mb_itg3200_set_fault(&b->gyro, f);
     else if (strcmp(argv[1], "accel") == 0)
         mb_lis331hh_set_fault(&b->accel, f);
+    else if (strcmp(argv[1], "mag") == 0)
+        mb_hmc5883l_set_fault(&b->mag, f);
     else {
-        mb_reply_error(out, "fault: no part '%s' (gyro or accel)", argv[1]);
+        mb_reply_error(out, "fault: no part '%s' (gyro, accel or mag)", argv[1]);
         return;
     }
     mb_reply_ok(b, out);

@@ -3,7 +3,8 @@ impairment wrapper. All implement transports.base.Link.
 
 make_link("serial:/dev/ttyUSB0@115200", LinkOptions()) builds a link from the
 spelling the CLI takes (see LINK_SPECS). `sil:launcher` and `simavr:launcher`
-(or LinkOptions(app="launcher")) pick the launcher application's binaries;
+(or LinkOptions(app="launcher")) pick the launcher application's binaries,
+`sil:satellite` and `simavr:satellite` the satellite's;
 LinkOptions(plant=True) builds sil and simavr in plant mode (one plant_step
 per physics step, transports.base.PlantLink); serial and tcp never are."""
 from __future__ import annotations
@@ -21,7 +22,7 @@ LINK_SPECS = ("sil[:APP]", "simavr[:APP]", "serial:PORT[@BAUD][:8N1|:8E1]", "tcp
               "tcp-listen:PORT", "tcp-listen:HOST:PORT")
 # The firmware applications a build can carry (docs/physical-loop.md,
 # "Builds of the firmware"); the first is the default.
-APPS = ("guidance", "launcher")
+APPS = ("guidance", "launcher", "satellite")
 # Serial frames the firmware builds offer (docs/hardware.md): 8 data bits,
 # no parity or even parity, 1 stop bit; the first is the default.
 SERIAL_FRAMES = ("8N1", "8E1")
@@ -114,7 +115,8 @@ class LinkOptions:
     accept_timeout_s: float = 60.0            # tcp-listen
     on_listening: Callable[[str, int], None] | None = None
     net: NetemConfig | None = None
-    # sil, simavr: which firmware application ("guidance", "launcher"); None
+    # sil, simavr: which firmware application ("guidance", "launcher",
+    # "satellite"); None
     # = the spec's, else guidance. An explicit blackbox / simavr["elf"] wins.
     app: str | None = None
     # sil, simavr: plant mode, the box on the host's physics clock.
@@ -133,8 +135,9 @@ def _app(parsed: LinkSpec, options: LinkOptions, spec: str) -> str:
 
 
 def _sil_link(app: str, options: LinkOptions) -> Link:
-    from .sil import DEFAULT_BLACKBOX, LAUNCHER_BLACKBOX, SilLink
-    program = LAUNCHER_BLACKBOX if app == "launcher" else DEFAULT_BLACKBOX
+    from .sil import DEFAULT_BLACKBOX, LAUNCHER_BLACKBOX, SATELLITE_BLACKBOX, SilLink
+    program = {"launcher": LAUNCHER_BLACKBOX,
+               "satellite": SATELLITE_BLACKBOX}.get(app, DEFAULT_BLACKBOX)
     command = list(options.blackbox or [str(program)])
     return SilLink(command, sensors=options.sil_sensors, plant=options.plant)
 
@@ -149,6 +152,8 @@ def _simavr_link(app: str, options: LinkOptions) -> Link:
     board = dict(options.simavr)
     if app == "launcher":
         board.setdefault("elf", module.LAUNCHER_ELF)
+    elif app == "satellite":
+        board.setdefault("elf", module.SATELLITE_ELF)
     try:
         config = module.BoardConfig(**board)
     except TypeError as e:

@@ -25,6 +25,7 @@ from .stream import DEFAULT_WRITE_TIMEOUT_S, StreamLink
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[3]
 DEFAULT_BLACKBOX = REPO_ROOT / "build" / "native" / "blackbox"
 LAUNCHER_BLACKBOX = REPO_ROOT / "build" / "native" / "blackbox-launcher"
+SATELLITE_BLACKBOX = REPO_ROOT / "build" / "native" / "blackbox-satellite"
 # How long the box may take to answer one TICK (wall clock) before it counts
 # as hung: a step is microseconds of work, so this only catches a dead box.
 PLANT_TIMEOUT_S = 5.0
@@ -43,10 +44,16 @@ def sensor_line(sample: SensorSample) -> bytes:
 
 def tick_line(t_us: int, sample: SensorSample) -> bytes:
     """The plant step's sensor line: the box's clock goes to t_us and its
-    sensors show the sample (same units and digits as SENS)."""
+    sensors show the sample (same units and digits as SENS), then the
+    magnetometer's field in tesla when the sample has one (the box's
+    virtual HMC5883L answers only then)."""
     r, f = sample.rates_rad_s, sample.specific_force_m_s2
-    return (b"TICK,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n"
+    line = (b"TICK,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g"
             % (t_us, r[0], r[1], r[2], f[0], f[1], f[2], sample.temperature_c))
+    if sample.magnetic_field_T is not None:
+        b = sample.magnetic_field_T
+        line += b",%.9g,%.9g,%.9g" % (b[0], b[1], b[2])
+    return line + b"\n"
 
 
 def parse_act_line(line: bytes, t_us: int) -> ActuatorReadback | None:

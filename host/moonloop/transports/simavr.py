@@ -35,6 +35,7 @@ REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_MOONBOX = REPO_ROOT / "build" / "hil" / "moonbox"
 DEFAULT_ELF = REPO_ROOT / "build" / "avr" / "blackbox.elf"
 LAUNCHER_ELF = REPO_ROOT / "build" / "avr-launcher" / "blackbox.elf"
+SATELLITE_ELF = REPO_ROOT / "build" / "avr-satellite" / "blackbox.elf"
 DEFAULT_FREQ_HZ = 16_000_000
 # How long, in wall-clock seconds, one command may take beyond its emulated
 # time at a pessimistic emulation speed (1x real time), before the board
@@ -213,8 +214,13 @@ class LockstepBoard:
 
 def sensor_words(sample: SensorSample) -> str:
     """GX GY GZ AX AY AZ TEMP as the board's commands take them (repr keeps
-    every bit of the float)."""
-    values = (*sample.rates_rad_s, *sample.specific_force_m_s2, sample.temperature_c)
+    every bit of the float), then BX BY BZ (tesla) when the sample has a
+    magnetometer field: the board's virtual HMC5883L is on the bus only
+    while the commands carry one."""
+    values: tuple[float, ...] = (*sample.rates_rad_s, *sample.specific_force_m_s2,
+                                 sample.temperature_c)
+    if sample.magnetic_field_T is not None:
+        values += tuple(sample.magnetic_field_T)
     return " ".join(repr(float(v)) for v in values)
 
 
