@@ -102,6 +102,7 @@ TEST_SRCS_proto := $(PROTO_SRCS)
 TEST_SRCS_proto_num := $(PROTO_SRCS)
 TEST_SRCS_itg3200 := $(FW)/src/drivers/itg3200.c tests/firmware/mock_hal.c
 TEST_SRCS_lis331hh := $(FW)/src/drivers/lis331hh.c tests/firmware/mock_hal.c
+TEST_SRCS_hmc5883l := $(FW)/src/drivers/hmc5883l.c tests/firmware/mock_hal.c
 TEST_SRCS_vec3 := $(CONTROL_SRCS)
 TEST_SRCS_guidance := $(CONTROL_SRCS)
 TEST_SRCS_quat := $(CONTROL_SRCS)
@@ -112,6 +113,13 @@ TEST_DEFS_pid_pd := -DPID_WITH_INTEGRAL=0
 TEST_SRCS_modulator_mixer := $(CONTROL_SRCS)
 TEST_SRCS_launcher := $(CONTROL_SRCS) $(FW)/src/control/law_launcher.c \
                       $(FW)/src/app/mission.c $(PROTO_SRCS)
+TEST_SRCS_satellite := $(CONTROL_SRCS) $(FW)/src/control/law_satellite.c $(PROTO_SRCS)
+TEST_SRCS_satellite_app := $(FW)/src/app/app.c $(FW)/src/drivers/itg3200.c \
+                           $(FW)/src/drivers/lis331hh.c $(FW)/src/drivers/hmc5883l.c \
+                           $(PROTO_SRCS) $(CONTROL_SRCS) $(FW)/src/control/law_satellite.c \
+                           tests/firmware/mock_hal.c
+TEST_DEFS_satellite_app := -DAPP_WITH_DIAG=0 -DAPP_WITH_ACTS=0 -DAPP_WITH_PAD=0 \
+                           -DAPP_WITH_MAG=1 -DAPP_WITH_DATA_TIME=1
 TEST_SRCS_app_trigger := $(FW)/src/app/app.c $(FW)/src/drivers/itg3200.c \
                          $(FW)/src/drivers/lis331hh.c $(PROTO_SRCS) $(CONTROL_SRCS) \
                          tests/firmware/fake_law.c tests/firmware/mock_hal.c

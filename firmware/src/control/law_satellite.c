@@ -28,7 +28,6 @@
 #define SAT_MIN_RADIUS_M 1000.0f
 #define SAT_MAG_MISSES_MAX 5u                      /* failed reads before the model takes over */
 
-enum { SAT_MODE_DETUMBLE = 0, SAT_MODE_HOLD, SAT_MODE_POINT };
 enum { SAT_MAG_UNKNOWN = 0, SAT_MAG_PRESENT, SAT_MAG_ABSENT };
 
 static struct {
@@ -308,6 +307,11 @@ LAW_NOINLINE void law_tick(const law_imu_sample *imu, float dt_s)
     if (s_sat.mag_state != SAT_MAG_ABSENT && phase == SAT_OFF_TICK) {
         sat_coils_off(); /* the magnetometer's window: read at the next tick */
     }
+}
+
+uint8_t law_satellite_mode(void)
+{
+    return s_sat.mode;
 }
 
 void law_outputs(law_actuators *out)

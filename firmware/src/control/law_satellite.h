@@ -42,4 +42,10 @@
 /* Regularisation of the two-coil least squares (magctl_torque_to_dipole). */
 #define SAT_COIL_REG 0.05f
 
+/* The law's mode, for tests and the docs' figures: detumbling, rate hold,
+ * pointing. */
+enum { SAT_MODE_DETUMBLE = 0, SAT_MODE_HOLD, SAT_MODE_POINT };
+#include <stdint.h>
+uint8_t law_satellite_mode(void);
+
 #endif
