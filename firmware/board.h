@@ -72,6 +72,14 @@
 
 /* Magnetorquer coil pairs (H-bridge: PWM + direction pin each). */
 #define BOARD_COIL_COUNT 2
+/* Timer2's clock select (CS22:0) while a coil is driven: 2 = clk/8, the
+ * 3.92 kHz PWM above. The satellite builds 7 = clk/1024, 30.6 Hz at 16 MHz
+ * (docs/control.md: its coils' current follows either, the attitude
+ * averages the 33 ms ripple, and simavr, which steps this timer count by
+ * count, runs the satellite 25 times faster). */
+#ifndef BOARD_COIL_TIMER2_CS
+#define BOARD_COIL_TIMER2_CS 2u
+#endif
 #define BOARD_COIL_X_PWM_PORTB_BIT 3u  /* OC2A */
 #define BOARD_COIL_X_DIR_PORTD_BIT 4u
 #define BOARD_COIL_Z_PWM_PORTD_BIT 3u  /* OC2B */

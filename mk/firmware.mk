@@ -17,7 +17,7 @@ APP_DEFS_launcher := -DAPP_WITH_DIAG=0 -DAPP_WITH_ACTS=0 -DAPP_WITH_COILS=0 -DAP
 APP_DEFS_satellite := -DAPP_WITH_DIAG=0 -DAPP_WITH_ACTS=0 -DAPP_WITH_PAD=0 \
                       -DPROTO_WITH_CTRL=0 -DPROTO_WITH_DIAG=0 -DPROTO_WITH_ACTS=0 \
                       -DITG3200_WITH_TEMPERATURE=0 -DAPP_WITH_MAG=1 -DAPP_WITH_DATA_TIME=1 \
-                      -DHAL_TICK_WITH_POSTSCALER=1
+                      -DHAL_TICK_WITH_POSTSCALER=1 -DBOARD_COIL_TIMER2_CS=7u
 APP_DEFS := $(APP_DEFS_$(APP))
 # Per application and MCU, AVR only (the native build keeps the defaults):
 # the launcher on the 168 trades speed it does not need at 115200 baud for

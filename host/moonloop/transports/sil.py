@@ -8,6 +8,7 @@ line on N and reads the box's `ACT,<t_us>,s0,s1,s2,s3,cx,cz` line from M
 (docs/physical-loop.md). Protocol blocks still go over stdin/stdout."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import pathlib
@@ -29,6 +30,7 @@ SATELLITE_BLACKBOX = REPO_ROOT / "build" / "native" / "blackbox-satellite"
 # How long the box may take to answer one TICK (wall clock) before it counts
 # as hung: a step is microseconds of work, so this only catches a dead box.
 PLANT_TIMEOUT_S = 5.0
+TICK_WRAP_US = 1 << 32   # TICK's t_us: the box's 32-bit microsecond clock
 STOP_TIMEOUT_S = 2.0
 SPIN_S = 200e-6      # how long a wait for the reply polls before it sleeps
 
@@ -152,7 +154,11 @@ class SilLink(StreamLink):
             raise LinkError(f"{self.name}: plant_step needs the link opened in plant "
                             "mode (SilLink(..., plant=True), LinkOptions(plant=True))")
         self._clock.advance(dt_s, self.name)
-        t_us = self._clock.us
+        # The box's clock is hal_micros(), 32 bits: TICK carries the time
+        # modulo 2^32 (71.6 min), which the box compares modulo 2^32 too, so
+        # a flight of hours (nine orbits) runs on; the readback's time is the
+        # host's whole count.
+        t_us = self._clock.us % TICK_WRAP_US
         try:
             write_all(self._sensor_fd, tick_line(t_us, sample), self.name,
                       self.plant_timeout_s)
@@ -164,7 +170,7 @@ class SilLink(StreamLink):
             raise LinkError(f"{self.name}: the black box answered TICK,{t_us} with "
                             f"{line[:120]!r}; expected ACT,{t_us},s0,s1,s2,s3,cx,cz "
                             "(docs/physical-loop.md)")
-        return readback
+        return dataclasses.replace(readback, t_s=self._clock.us / 1e6)
 
     def _read_act_line(self, t_us: int) -> bytes:
         deadline = time.perf_counter() + self.plant_timeout_s

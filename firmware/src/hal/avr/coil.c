@@ -37,7 +37,7 @@ void hal_avr_coil_init(void)
 static void coil_clock_update(void)
 {
     if (TCCR2A & (_BV(COM2A1) | _BV(COM2B1))) {
-        TCCR2B = _BV(CS21);
+        TCCR2B = (uint8_t)BOARD_COIL_TIMER2_CS; /* clk/8 (CS21) unless the board says otherwise */
     } else {
         TCCR2B = 0;
         TCNT2 = 0;
