@@ -26,7 +26,9 @@
 /* Detumbling: m = k (w x B)/|B|^2 with k = I / 20 s: the rate across the
  * field decays with a 20 s time constant (20 loop periods of a 1 s physics
  * step, 200 ticks). */
+#ifndef SAT_DETUMBLE_TAU_S
 #define SAT_DETUMBLE_TAU_S 20.0f
+#endif
 /* Modes: detumbled below 1 deg/s, tumbling again above 3 deg/s; pointing
  * once the rate has stayed within 0.2 deg/s of the orbit's for 30 s. */
 #define SAT_DETUMBLED_RAD_S 0.0174533f
@@ -34,13 +36,24 @@
 #define SAT_STEADY_RAD_S 0.00349066f
 #define SAT_STEADY_TICKS 300u
 /* Rate hold: torque -I Kd (w - w_ref), Kd = 0.1 /s (a 10 s time constant). */
+#ifndef SAT_HOLD_KD
 #define SAT_HOLD_KD 0.1f
+#endif
 /* Pointing: +Y to nadir, torque I (Kp e - Kd (w - w_ref)), a second-order
- * loop of natural frequency 0.2 rad/s and damping 0.8. */
-#define SAT_POINT_KP 0.04f
-#define SAT_POINT_KD 0.32f
+ * loop of natural frequency 0.01 rad/s (nine times the orbit's rate: the
+ * field's direction, and with it what two coils can do, changes with the
+ * orbit, and a projected PD law converges only if it is slow against that)
+ * and damping 0.8. */
+#ifndef SAT_POINT_KP
+#define SAT_POINT_KP 1.0e-4f
+#endif
+#ifndef SAT_POINT_KD
+#define SAT_POINT_KD 0.016f
+#endif
 /* Regularisation of the two-coil least squares (magctl_torque_to_dipole). */
+#ifndef SAT_COIL_REG
 #define SAT_COIL_REG 0.05f
+#endif
 
 /* The law's mode, for tests and the docs' figures: detumbling, rate hold,
  * pointing. */
