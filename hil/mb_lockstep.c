@@ -10,7 +10,7 @@
 #include "mb_report.h"
 
 #define MB_LINE_MAX 70000u          /* a few 512-byte blocks in hex */
-#define MB_MAX_ARGS 12u
+#define MB_MAX_ARGS 16u  /* step with the magnetometer field takes 13 */
 #define MB_MAX_RUN_SECONDS 600u     /* one command never runs longer (emulated) */
 
 typedef struct {
