@@ -162,3 +162,22 @@ def test_board_without_a_field_has_no_magnetometer(board) -> None:
     assert reply["counters"]["mag_transactions"] == 0
     assert reply["counters"]["mag_nacks"] >= 2       # probed at start-up and at INIT, then never
     assert reply["acts"]["coil_duty"] != [0.0, 0.0]  # the model's field drives the coils
+
+
+def test_sil_plant_steps_run_past_the_32_bit_microsecond_clock() -> None:
+    """Nine orbits are 48,300 s, 2^32 us is 4294.97 s: TICK carries t_us
+    modulo 2^32, the box's clock wraps with it, and the readback keeps the
+    host's time. (Each step must stay under 2^31 us, 35.8 min: the box
+    tells forward from back by the wrapped difference.)"""
+    from moonloop.transports.sil import SATELLITE_BLACKBOX, SilLink
+    link = SilLink([str(SATELLITE_BLACKBOX)], plant=True)
+    link.open()
+    try:
+        s = sample(None)
+        assert link.plant_step(2000.0, s).t_s == pytest.approx(2000.0)
+        assert link.plant_step(2000.0, s).t_s == pytest.approx(4000.0)
+        after = link.plant_step(1000.0, s)                  # 5000 s: past the wrap
+        assert after.t_s == pytest.approx(5000.0)
+        assert link.plant_step(0.1, s).t_s == pytest.approx(5000.1)
+    finally:
+        link.close()

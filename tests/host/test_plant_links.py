@@ -14,8 +14,8 @@ from moonloop.signals import ActuatorReadback, SensorSample
 from moonloop.transports import (LinkOptions, LinkSpecError, NetemConfig, make_link,
                                  parse_link_spec, supports_plant)
 from moonloop.transports.base import LinkError, PlantLink, StepClock
-from moonloop.transports.sil import LAUNCHER_BLACKBOX, SilLink
-from moonloop.transports.simavr import LAUNCHER_ELF, SimavrLink
+from moonloop.transports.sil import LAUNCHER_BLACKBOX, SATELLITE_BLACKBOX, SilLink, tick_line
+from moonloop.transports.simavr import LAUNCHER_ELF, SATELLITE_ELF, SimavrLink, sensor_words
 
 HERE = pathlib.Path(__file__).parent
 FAKE_PLANT = [sys.executable, str(HERE / "fake_plant_box.py")]
@@ -176,10 +176,13 @@ def test_application_spellings_pick_the_binaries():
     assert isinstance(simavr, SimavrLink) and simavr.config.elf == LAUNCHER_ELF
     explicit = make_link("simavr:launcher", LinkOptions(simavr={"elf": "x.elf"}))
     assert explicit.config.elf == "x.elf"           # an explicit image wins
+    sat = make_link("sil:satellite")
+    assert isinstance(sat, SilLink) and sat.command == [str(SATELLITE_BLACKBOX)]
+    assert make_link("simavr:satellite").config.elf == SATELLITE_ELF
 
 
 @pytest.mark.parametrize("spec, options, words", [
-    ("sil:satellite", LinkOptions(), ["'satellite'", "sil:guidance or sil:launcher"]),
+    ("sil:rover", LinkOptions(), ["'rover'", "sil:guidance or sil:launcher or sil:satellite"]),
     ("simavr:", LinkOptions(), ["''", "simavr:launcher"]),
     ("sil:launcher", LinkOptions(app="guidance"), ["launcher", "guidance"]),
     ("sil", LinkOptions(app="rover"), ["'rover'", "guidance, launcher"]),
@@ -189,3 +192,20 @@ def test_bad_application_spellings_say_what_is_expected(spec, options, words):
         make_link(spec, options)
     for w in words:
         assert w in str(err.value)
+
+
+# ---- the magnetometer field on the links (the satellite, issue 9) -----------
+def test_tick_line_carries_the_field_only_when_there_is_one():
+    """TICK,t_us,gx,gy,gz,ax,ay,az,temp_c[,bx,by,bz] (docs/physical-loop.md):
+    nine significant digits hold a float32 exactly."""
+    plain = SensorSample((0.1, 0.2, 0.3), (1.0, 2.0, 3.0), 20.0)
+    assert tick_line(5, plain) == b"TICK,5,0.1,0.2,0.3,1,2,3,20\n"
+    with_field = SensorSample((0.1, 0.2, 0.3), (1.0, 2.0, 3.0), 20.0, (2e-5, -3.5e-5, 1.25e-6))
+    assert tick_line(5, with_field) == b"TICK,5,0.1,0.2,0.3,1,2,3,20,2e-05,-3.5e-05,1.25e-06\n"
+
+
+def test_simavr_sensor_words_carry_the_field_only_when_there_is_one():
+    plain = SensorSample((0.1, 0.0, 0.0), (0.0, 0.0, 9.5), 21.0)
+    assert sensor_words(plain).split() == ["0.1", "0.0", "0.0", "0.0", "0.0", "9.5", "21.0"]
+    with_field = SensorSample((0.1, 0.0, 0.0), (0.0, 0.0, 9.5), 21.0, (2e-5, 0.0, -1e-6))
+    assert sensor_words(with_field).split()[7:] == ["2e-05", "0.0", "-1e-06"]
