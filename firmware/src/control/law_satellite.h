@@ -5,6 +5,8 @@
 #ifndef LAW_SATELLITE_H
 #define LAW_SATELLITE_H
 
+#include <stdint.h>
+
 #define SAT_TICK_US 100000u            /* 10 Hz inner loop */
 #define SAT_TICK_S 0.1f
 
@@ -58,7 +60,6 @@
 /* The law's mode, for tests and the docs' figures: detumbling, rate hold,
  * pointing. */
 enum { SAT_MODE_DETUMBLE = 0, SAT_MODE_HOLD, SAT_MODE_POINT };
-#include <stdint.h>
 uint8_t law_satellite_mode(void);
 
 #endif
