@@ -130,7 +130,7 @@ TEST_SRCS_app := $(FW)/src/app/app.c $(FW)/src/app/mission.c \
                  tests/firmware/mock_hal.c
 TEST_SRCS_posix_hal := $(filter-out $(FW)/src/hal/posix/main.c,$(wildcard $(FW)/src/hal/posix/*.c)) \
                        $(FW)/src/hal/ring.c $(FW)/src/drivers/itg3200.c \
-                       $(FW)/src/drivers/lis331hh.c
+                       $(FW)/src/drivers/lis331hh.c $(FW)/src/drivers/hmc5883l.c
 
 FW_TESTS := $(patsubst tests/firmware/test_%.c,%,$(wildcard tests/firmware/test_*.c))
 FW_TEST_BINS := $(addprefix $(TEST_DIR)/test_,$(FW_TESTS))

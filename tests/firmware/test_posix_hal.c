@@ -17,6 +17,7 @@
 #include <cmocka.h>
 
 #include "board.h"
+#include "drivers/hmc5883l.h"
 #include "drivers/itg3200.h"
 #include "drivers/lis331hh.h"
 #include "hal/hal.h"
@@ -574,6 +575,70 @@ static void test_tick_line_parses(void **state)
     assert_string_equal(posix_sensors_parse_tick("TICK,5", &t, &s), "fewer than 8 fields");
 }
 
+/* TICK's optional magnetometer field: three more numbers (tesla), all or
+ * none; SENS lines never take it. */
+static void test_tick_line_with_the_magnetometer_field(void **state)
+{
+    (void)state;
+    posix_sensor_sample s;
+    uint32_t t = 0;
+    assert_null(posix_sensors_parse_tick("TICK,7,1,2,3,4,5,6,7,2e-5,-3.5e-5,1.25e-6", &t, &s));
+    assert_int_equal(t, 7u);
+    assert_true(s.has_mag);
+    assert_float_equal(s.mag_T[0], 2e-5f, 0.0f);
+    assert_float_equal(s.mag_T[1], -3.5e-5f, 0.0f);
+    assert_float_equal(s.mag_T[2], 1.25e-6f, 0.0f);
+    assert_float_equal(s.temp_c, 7.0f, 0.0f);
+    assert_null(posix_sensors_parse_tick("TICK,8,1,2,3,4,5,6,7", &t, &s));
+    assert_false(s.has_mag);
+    assert_string_equal(posix_sensors_parse_tick("TICK,5,1,2,3,4,5,6,7,8,9", &t, &s),
+                        "9 or 10 fields: 8, or 11 with the magnetometer's three");
+    assert_string_equal(posix_sensors_parse_tick("TICK,5,1,2,3,4,5,6,7,8,9,10,11", &t, &s),
+                        "more than 11 fields");
+    assert_string_equal(posix_sensors_parse_tick("TICK,5,1,2,3,4,5,6,7,8,x,10", &t, &s),
+                        "a field is not a number");
+    assert_string_equal(posix_sensors_parse_line("SENS,1,2,3,4,5,6,7,8,9,10", &s),
+                        "more than 7 fields");
+}
+
+/* The virtual HMC5883L (vbus.c, written from the datasheet, not from the
+ * driver): absent without a field; with one the driver reads it within
+ * half a count of 1/1370 gauss = 73 nT; configuration B's gain 7 gives
+ * 230 LSb/Gauss; outside -2048..2047 the axis reads -4096. */
+static void test_hmc_on_the_virtual_bus(void **state)
+{
+    (void)state;
+    hal_twi_dev mag = {BOARD_HMC5883L_ADDR};
+    uint8_t id[3];
+    posix_sensor_sample s = sample_of(0, 0, 0, 0, 0, 0, 20.0f);
+    hal_posix_inject_sample(&s);
+    assert_int_equal(hal_twi_read_registers(&mag, 0x0A, id, 3), HAL_ERR_NACK_ADDR);
+    s.has_mag = true;
+    s.mag_T[0] = 2.6e-5f;
+    s.mag_T[1] = -4.1e-5f;
+    s.mag_T[2] = 1.2e-5f;
+    hal_posix_inject_sample(&s);
+    hmc5883l m;
+    assert_int_equal(hmc5883l_init(&m, BOARD_HMC5883L_ADDR), HAL_OK);
+    hmc5883l_sample ms;
+    assert_int_equal(hmc5883l_read(&m, &ms), HAL_OK);
+    for (int i = 0; i < 3; i++) {
+        assert_float_equal(ms.field_T[i], s.mag_T[i], 0.5f * 1e-4f / 1370.0f + 1e-9f);
+    }
+    /* 0.41 G x 1370 = 561.7 -> 562 counts on Y, the last register pair */
+    assert_int_equal(ms.raw[1], -562);
+    assert_int_equal(hal_twi_write_register(&mag, 0x01, 0xE0), HAL_OK); /* GN = 7 */
+    uint8_t d[6];
+    assert_int_equal(hal_twi_read_registers(&mag, 0x03, d, 6), HAL_OK);
+    assert_int_equal((int16_t)((d[0] << 8) | d[1]), 60);    /* 0.26 G x 230 = 59.8 -> 60 */
+    s.mag_T[0] = 1.6e-4f;                                   /* 1.6 G x 1370 = 2192 > 2047 */
+    hal_posix_inject_sample(&s);
+    assert_int_equal(hal_twi_write_register(&mag, 0x01, 0x00), HAL_OK);
+    assert_int_equal(hal_twi_read_registers(&mag, 0x03, d, 6), HAL_OK);
+    assert_int_equal((int16_t)((d[0] << 8) | d[1]), -4096);
+    assert_int_equal(hmc5883l_read(&m, &ms), HAL_ERR_DEVICE);
+}
+
 static void test_readback_specs(void **state)
 {
     (void)state;
@@ -755,6 +820,8 @@ int main(void)
         T(test_micros_follows_the_monotonic_clock),
         T(test_servo_and_coil_values_kept_and_clamped),
         T(test_tick_line_parses),
+        T(test_tick_line_with_the_magnetometer_field),
+        T(test_hmc_on_the_virtual_bus),
         T(test_readback_specs),
         T(test_virtual_clock_runs_the_ticks_due_and_answers_each_tick),
         T(test_virtual_clock_serves_earlier_bytes_first),
