@@ -6,8 +6,9 @@ before the firmware starts (hil/mb_board.c) and `stack ADDR` counts the
 paint left from ADDR up. Here ADDR is the image's own end of .bss (`_end`
 from avr-nm), and each image goes through INIT, DATA on the pad, lift-off,
 DATA in flight at varied phases of the inner loop's tick, and (where the
-application answers them) DIAG and ACTS. The ATmega168's 1 KiB is the
-tight case (docs/hardware.md, "RAM and stack")."""
+application answers them) DIAG and ACTS; the satellite with its
+magnetometer on the bus. The ATmega168's 1 KiB is the tight case
+(docs/hardware.md, "RAM and stack")."""
 from __future__ import annotations
 
 import subprocess
@@ -29,7 +30,8 @@ DATA = (b"DATA, 0, 34.7, 34.7, 6.6092, 0, .222435897435897, 9.80060472243182, 63
 MIN_GAP = 32  # bytes: room for one more interrupt frame and a call or two
 
 IMAGES = [("guidance", "atmega328p"), ("guidance", "atmega168"),
-          ("launcher", "atmega328p"), ("launcher", "atmega168")]
+          ("launcher", "atmega328p"), ("launcher", "atmega168"),
+          ("satellite", "atmega328p")]
 
 
 def image(app: str, mcu: str) -> Path:
@@ -57,12 +59,14 @@ def test_the_stack_never_reaches_the_data(app: str, mcu: str) -> None:
     with LockstepBoard(BoardConfig(elf=elf, moonbox=MOONBOX, mcu=mcu)) as board:
         board.run(board.cycles(0.01))
         board.xfer(INIT, board.cycles(0.2), replies=0)
-        board.command("sensors 0 0 0 0 0 9.80665 25", 0.1)
+        # the satellite with its magnetometer: B-dot and the reads in its window
+        field = " 2e-05 -1e-05 3e-05" if app == "satellite" else ""
+        board.command("sensors 0 0 0 0 0 9.80665 25" + field, 0.1)
         board.run(board.cycles(0.1))
         answered = 0
         for i in range(30):
             if i == 10:
-                board.command("sensors 0 0.05 0.02 0 0 16.3 25", 0.1)  # lift-off
+                board.command("sensors 0 0.05 0.02 0 0 16.3 25" + field, 0.1)  # lift-off
             reply = board.xfer(DATA, board.cycles(0.2))
             answered += bytes.fromhex(reply["out"]).startswith(b"CTRL,")
             board.run(1000 + 7919 * i % 64000)  # the next DATA at another phase of the tick
@@ -71,6 +75,9 @@ def test_the_stack_never_reaches_the_data(app: str, mcu: str) -> None:
                 reply = board.xfer(block, board.cycles(0.2))
                 assert bytes.fromhex(reply["out"])[:4] == block[:4]
         assert answered == 30
+        if app == "satellite":
+            board.run(board.cycles(3.0))  # three magnetometer cycles of its 10 Hz loop
+            assert board.state()["counters"]["mag_transactions"] >= 6
         end = end_of_bss(elf)
         gap = board.command(f"stack {end}", 0.1)["untouched"]
         assert gap >= MIN_GAP, f"{app} on {mcu}: {gap} B between .bss (ends 0x{end:04x}) and the stack"
