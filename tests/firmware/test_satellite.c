@@ -538,6 +538,50 @@ static void test_modes(void **state)
     assert_int_equal(law_satellite_mode(), SAT_MODE_DETUMBLE);
 }
 
+/* Hostile inputs (NaN, infinities, 1e38, zeros) in every field the law
+ * reads, in the rates and in the magnetometer: nothing traps under the
+ * sanitizers, CTRL's vector is a unit vector or held, the coils stay in
+ * range. */
+static void test_hostile_inputs_stay_bounded(void **state)
+{
+    (void)state;
+    const float bad[] = {NAN, INFINITY, -INFINITY, 1e38f, -1e38f, 0.0f, 1e-38f};
+    const int fields[] = {PROTO_DATA_T, PROTO_DATA_EX, PROTO_DATA_EY, PROTO_DATA_EZ,
+                          PROTO_DATA_EVRX, PROTO_DATA_EVRY, PROTO_DATA_EVRZ};
+    for (size_t fi = 0; fi < sizeof fields / sizeof fields[0]; fi++) {
+        for (size_t bi = 0; bi < sizeof bad / sizeof bad[0]; bi++) {
+            start();
+            float f[PROTO_DATA_FIELDS];
+            data_of(f, 1e4f);
+            f[fields[fi]] = bad[bi];
+            law_ctrl c;
+            law_compute(f, &c);
+            law_accept(f, &c);
+            if (!c.held) {
+                const double x = (double)c.dir[0], y = (double)c.dir[1], z = (double)c.dir[2];
+                const double n = x * x + y * y + z * z;
+                assert_near(n, 1.0, 1e-5);
+            }
+            law_imu_sample imu = imu_of(bad[bi], 0.1f, -bad[bi]);
+            law_mag_sample mag = {{bad[bi], 2e-5f, -bad[bi]}, true};
+            for (int t = 0; t < 25; t++) {
+                if (law_mag_due()) {
+                    law_mag(&mag);
+                }
+                law_actuators a = tick(&imu);
+                assert_true(a.coil_q15[0] >= -32767 && a.coil_q15[0] <= 32767);
+                assert_true(a.coil_q15[1] >= -32767 && a.coil_q15[1] <= 32767);
+            }
+            imu = imu_of(0.1f, 0.0f, 0.0f); /* and it recovers once the inputs are sane */
+            data_of(f, 2e4f);
+            law_compute(f, &c);
+            law_accept(f, &c);
+            law_actuators a = tick(&imu);
+            assert_true(a.coil_q15[0] >= -32767 && a.coil_q15[0] <= 32767);
+        }
+    }
+}
+
 /* The seam's constants: a 100 ms tick; the DATA fields it reads. */
 static void test_seam(void **state)
 {
@@ -571,6 +615,7 @@ int main(void)
         cmocka_unit_test(test_without_a_magnetometer_the_model_drives_every_tick),
         cmocka_unit_test(test_a_failed_imu_read_turns_the_coils_off),
         cmocka_unit_test(test_modes),
+        cmocka_unit_test(test_hostile_inputs_stay_bounded),
         cmocka_unit_test(test_seam),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
