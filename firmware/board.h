@@ -72,6 +72,14 @@
 
 /* Magnetorquer coil pairs (H-bridge: PWM + direction pin each). */
 #define BOARD_COIL_COUNT 2
+/* Timer2's clock select (CS22:0) while a coil is driven: 2 = clk/8, the
+ * 3.92 kHz PWM above. The satellite builds 7 = clk/1024, 30.6 Hz at 16 MHz
+ * (docs/control.md: its coils' current follows either, the attitude
+ * averages the 33 ms ripple, and simavr, which steps this timer count by
+ * count, runs the satellite 25 times faster). */
+#ifndef BOARD_COIL_TIMER2_CS
+#define BOARD_COIL_TIMER2_CS 2u
+#endif
 #define BOARD_COIL_X_PWM_PORTB_BIT 3u  /* OC2A */
 #define BOARD_COIL_X_DIR_PORTD_BIT 4u
 #define BOARD_COIL_Z_PWM_PORTD_BIT 3u  /* OC2B */
@@ -91,5 +99,20 @@
  * (pin 9) high, LIS331HH datasheet "I2C operation" with SA0 low). */
 #define BOARD_ITG3200_ADDR 0x69u
 #define BOARD_LIS331HH_ADDR 0x18u
+/* HMC5883L magnetometer (the satellite's optional configuration): the
+ * datasheet's fixed 7-bit address (0x3C write, 0x3D read). */
+#define BOARD_HMC5883L_ADDR 0x1Eu
+
+/* Constant tables kept in flash: on the AVR a plain const table is copied
+ * into RAM at start-up (.data); BOARD_ROM puts it in program memory and
+ * BOARD_ROM_I16 reads one int16_t entry back. Elsewhere both are plain. */
+#if defined(__AVR__)
+#include <avr/pgmspace.h>
+#define BOARD_ROM PROGMEM
+#define BOARD_ROM_I16(p) ((int16_t)pgm_read_word(p))
+#else
+#define BOARD_ROM
+#define BOARD_ROM_I16(p) (*(p))
+#endif
 
 #endif
