@@ -53,6 +53,9 @@ void hal_init(void)
     hal_avr_timer1_init();
     hal_avr_twi_init();
     wdt_enable(SYSTEM_WDTO);
+    /* Idle mode (SM = 0), sleep enabled once: hal_idle and the TWI wait
+     * sleep with a bare `sleep` (every interrupt wakes the CPU). */
+    SMCR = _BV(SE);
     sei();
 }
 
@@ -64,17 +67,16 @@ void hal_watchdog_kick(void)
 void hal_idle(uint32_t timeout_us)
 {
     /* The AVR sleeps until any interrupt; Timer1 (servo frame, overflow)
-     * wakes it at least every 20 ms, so the bound is kept. */
+     * wakes it at least every 20 ms, so the bound is kept. Idle mode with SE
+     * stays set from hal_init: only the two `sleep` instructions of the HAL
+     * (here and in the TWI wait) ever sleep. */
     (void)timeout_us;
-    set_sleep_mode(SLEEP_MODE_IDLE);
     cli();
     if (!hal_avr_uart_rx_pending()) {
         /* sei takes effect after the next instruction, so an interrupt that
          * is already pending wakes the sleep at once: no lost wake-up. */
-        sleep_enable();
         sei();
         sleep_cpu();
-        sleep_disable();
     }
     sei();
 }

@@ -13,6 +13,7 @@
  */
 #include <avr/interrupt.h>
 #include <avr/io.h>
+#include <avr/sleep.h>
 #include <util/atomic.h>
 #include <util/delay.h>
 
@@ -287,6 +288,18 @@ static hal_status twi_run(uint8_t address, uint8_t reg, bool reading,
             twi_recover();
             return HAL_ERR_TIMEOUT;
         }
+        /* Idle sleep until the next interrupt instead of spinning: the TWI
+         * interrupt of each byte wakes it (and every other interrupt: UART,
+         * Timer0 tick, Timer1 servo edges, so the time-out is still seen
+         * within one servo pulse of expiring). done is tested with
+         * interrupts off and sei takes effect after the next instruction,
+         * so an ISR that sets it cannot slip in before the sleep. */
+        cli();
+        if (!twi.done) {
+            sei();
+            sleep_cpu();
+        }
+        sei();
     }
     HAL_AVR_BARRIER(); /* the ISR has written buf */
     hal_status result = twi.result;
