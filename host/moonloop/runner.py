@@ -24,7 +24,7 @@ from typing import Any, Callable, Protocol
 
 from . import protocol
 from .protocol import Ctrl, ProtocolError
-from .transports.base import Link, SensorSample, supports_plant
+from .transports.base import Link, SensorSample, supports_plant, supports_split_plant
 
 log = logging.getLogger(__name__)
 
@@ -78,6 +78,10 @@ class RunOptions:
     check_init: bool = True
     progress: Callable[[float], None] | None = None   # called with T now and then
     progress_every: int = 200         # steps between progress calls
+    # Plant loop: integrate each physics step while the box runs it, when the
+    # link can start a step and finish it apart and the vehicle's actuators
+    # lag by more than a step (the results are the same either way).
+    overlap: bool = True
 
 
 @dataclass
@@ -307,11 +311,21 @@ class Runner:
         the sensors from the truth go in, the valve and coil readback comes
         out, and the vehicle flies on its own dynamics. DATA goes out at each
         DATA time; its CTRL (St, Nt, Rt, and the box's attitude estimate) is
-        applied at the physics step it arrives in, measured on the box's own
-        clock. The physics never waits for the box: a DATA time whose
-        predecessor is still unanswered sends nothing (data_skipped), and a
-        box silent for timeout_s of its time is resent to, then given up."""
+        applied from the end of the physics step it arrives in, measured on
+        the box's own clock (the box sent it during that step). The physics
+        never waits for the box: a DATA time whose predecessor is still
+        unanswered sends nothing (data_skipped), and a box silent for
+        timeout_s of its time is resent to, then given up.
+
+        When the link can start a step and finish it apart and the vehicle's
+        actuators lag by more than the step (sim.actuation_lags(): a servo
+        dead time longer than physics_dt), the host integrates the step while
+        the box runs it and commands the servos from the step's start after:
+        the same numbers as in sequence, in about the time of the slower of
+        the two instead of their sum."""
         sim, rec, opt, stats = self.sim, self.rec, self.opt, self.stats
+        split = opt.overlap and supports_split_plant(self.link)
+        lags = getattr(sim, "actuation_lags", None)
         pending: _InFlight | None = None
         ctrl: Ctrl | None = None
         box_t = 0.0
@@ -325,10 +339,18 @@ class Runner:
                 stats.data_skipped += 1
             latency = None
             while True:
-                readback = self.link.plant_step(sim.next_physics_dt, sim.sense())
+                if split and lags is not None and lags():
+                    t0 = sim.t
+                    self.link.plant_begin(sim.next_physics_dt, sim.sense())  # type: ignore[attr-defined]
+                    reached = sim.advance()
+                    readback = self.link.plant_end()  # type: ignore[attr-defined]
+                    sim.actuate(readback, at=t0)
+                else:
+                    readback = self.link.plant_step(sim.next_physics_dt, sim.sense())
+                    sim.actuate(readback)
+                    reached = sim.advance()
                 stats.plant_steps += 1
                 box_t = readback.t_s
-                sim.actuate(readback)
                 if pending is not None:
                     got = self._collect(pending, box_t)
                     if got is not None:
@@ -337,7 +359,7 @@ class Runner:
                         pending = None
                     else:
                         pending = self._check_silence(pending, box_t)
-                if sim.advance():
+                if reached:
                     break
             row = sim.state_row()
             if ctrl is not None:

@@ -163,3 +163,17 @@ def test_bad_steps_get_clear_errors_and_leave_time_alone(firmware_board, line, w
     with pytest.raises(BoardError, match=words):
         firmware_board.command(line, 0.0)
     assert firmware_board.state()["cycle"] == before
+
+
+def test_a_plant_step_started_apart_is_the_same_step(plant_link):
+    """plant_begin sends the step and returns at once (the host integrates
+    meanwhile); plant_end reads its answer. Split or whole, the steps keep
+    exact time, and a second begin or a lone end is refused by name."""
+    plant_link.plant_begin(0.005, QUIET)
+    with pytest.raises(Exception, match="already in flight"):
+        plant_link.plant_begin(0.005, QUIET)
+    split = plant_link.plant_end()
+    with pytest.raises(Exception, match="no plant step in flight"):
+        plant_link.plant_end()
+    whole = plant_link.plant_step(0.005, QUIET)
+    assert 0 <= round((whole.t_s - split.t_s) * FREQ) - STEP_5MS <= MAX_OVERSHOOT

@@ -30,12 +30,14 @@ HISTORY_TOLERANCE_DEG = 3.0
 
 
 def _fly(mission_path: pathlib.Path, link_spec: str, out: pathlib.Path,
-         duration: float | None = None) -> tuple[dict, dict]:
+         duration: float | None = None, overlap: bool = True) -> tuple[dict, dict]:
     mission = load_mission(mission_path)
     link = make_link(link_spec, LinkOptions(plant=True, app="launcher"))
     result = run_session(mission, RigidLauncher(mission, end_time=duration), link, SessionConfig(
-        out_dir=out, run_id=link_spec, plots=False, duration_s=duration,
-        options=RunOptions(timeout_s=mission.timeout_s, retries=mission.retries)))
+        out_dir=out, run_id=f"{link_spec}-{'overlap' if overlap else 'serial'}", plots=False,
+        duration_s=duration,
+        options=RunOptions(timeout_s=mission.timeout_s, retries=mission.retries,
+                           overlap=overlap)))
     assert result.ok, result.aborted
     return result.summary, read_states(result.run_dir / "states.csv")
 
@@ -82,3 +84,25 @@ def test_the_ascent_in_sil_and_simavr_agrees(tmp_path):
     assert np.max(np.abs(a["pitch_deg"][:n] - b["pitch_deg"][:n])) < HISTORY_TOLERANCE_DEG
     assert abs(a["altitude"][n - 1] - b["altitude"][n - 1]) < 20.0
     assert sa["attitude_error_deg"]["max"] < 5.0 and sb["attitude_error_deg"]["max"] < 5.0
+
+
+@pytest.mark.parametrize("spec", ["sil", "simavr"])
+@pytest.mark.parametrize("mission, duration", [(BENCH, 5.0), (ASCENT, 3.0)], ids=["bench", "ascent"])
+def test_integrating_while_the_box_runs_changes_no_number(tmp_path, spec, mission, duration):
+    # The runner integrates each physics step while the box runs it (the
+    # servos' 20 ms dead time is longer than the 5 ms step), then commands
+    # the servos from the step's start: the same flight, number for number,
+    # as the loop that waits for the box first. The bench's first 5 s (the
+    # valves at work) and the ascent's first 3 s (the CTRL that ignites,
+    # the pad, lift-off).
+    (sa, a), (sb, b) = (_fly(mission, spec, tmp_path / str(o), duration=duration, overlap=o)
+                        for o in (True, False))
+    assert a.keys() == b.keys() and len(a["t"]) == len(b["t"]) > 0
+    for column in a:
+        np.testing.assert_array_equal(a[column], b[column], err_msg=column)
+    assert sa["valve_duty"] == sb["valve_duty"]
+    assert sa["events"] == sb["events"]
+    if mission is BENCH:
+        assert sum(sa["valve_duty"]) > 0.0
+    else:
+        assert "liftoff" in [e["name"] for e in sa["events"]]

@@ -13,6 +13,7 @@ import pytest
 from moonloop.signals import ActuatorReadback, SensorSample
 from moonloop.transports import (LinkOptions, LinkSpecError, NetemConfig, make_link,
                                  parse_link_spec, supports_plant)
+from moonloop.transports.base import supports_split_plant
 from moonloop.transports.base import LinkError, PlantLink, StepClock
 from moonloop.transports.sil import LAUNCHER_BLACKBOX, SilLink
 from moonloop.transports.simavr import LAUNCHER_ELF, SimavrLink
@@ -123,6 +124,27 @@ def test_nonsense_steps_are_refused(tmp_path, dt):
             link.plant_step(dt, SAMPLE)
     finally:
         link.close()
+
+
+def test_a_step_started_apart_is_the_same_step(tmp_path):
+    """plant_begin then plant_end (the runner computes in between) is
+    plant_step; a second begin before the end, or an end without a begin,
+    is refused by name and leaves the link usable."""
+    link = plant_link(tmp_path)
+    try:
+        assert supports_split_plant(link)
+        link.plant_begin(0.005, SAMPLE)
+        with pytest.raises(LinkError, match="already in flight"):
+            link.plant_begin(0.005, SAMPLE)
+        split = link.plant_end()
+        with pytest.raises(LinkError, match="no plant step in flight"):
+            link.plant_end()
+        whole = link.plant_step(0.005, SAMPLE)
+    finally:
+        link.close()
+    assert [f[1] for f in logged_ticks(tmp_path)] == ["5000", "10000"]
+    assert split.t_s == 0.005 and whole.t_s == 0.01
+    assert split.valve_us == whole.valve_us == (1025.0, 850.0, 1300.0, 1200.0)
 
 
 def test_plant_step_outside_plant_mode_is_a_clear_error():

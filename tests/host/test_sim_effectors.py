@@ -95,6 +95,39 @@ def test_servo_dead_time_and_rate_limit():
     assert abs(servo.advance(0.32, 0.05) - 0.6) < 1e-12
 
 
+def test_servo_commands_given_after_a_step_shorter_than_the_dead_time_act_the_same():
+    """The runner may integrate a physics step before it has the box's
+    pulses for it (runner.Runner._plant_loop): with a 20 ms dead time a
+    command given at t cannot move the valve before t + 20 ms, so commanding
+    after advance(t, 5 ms) must give exactly what commanding before does."""
+    spec = ServoSpec(dead_time_s=0.02, rate_per_s=8.0)
+    rng = np.random.default_rng(7)
+    pulses = rng.choice([1000.0, 1000.0, 1500.0, 2000.0], size=400)  # repeats included
+    before, after, trace_b, trace_a = Servo(spec), Servo(spec), [], []
+    dt = 0.005
+    assert before.lags(dt) and not before.lags(0.02) and not before.lags(0.03)
+    for k, pulse in enumerate(pulses):
+        t = k * dt
+        before.command(t, pulse)
+        trace_b.append(before.advance(t, dt))
+        trace_a.append(after.advance(t, dt))
+        after.command(t, pulse)
+    assert trace_a == trace_b
+    # The valve did move: the comparison is not between two closed valves.
+    assert max(trace_b) > 0.5 and min(trace_b[20:]) < max(trace_b) - 0.3
+
+
+def test_a_repeated_servo_command_is_ignored_even_once_it_has_acted():
+    servo = Servo(ServoSpec(dead_time_s=0.02, rate_per_s=8.0))
+    servo.command(0.0, 2000.0)
+    assert servo.advance(0.0, 0.5) == 1.0         # acted, nothing pending
+    servo.command(0.5, 2000.0)                    # the same pulse again
+    assert servo.advance(0.5, 0.05) == 1.0
+    servo.command(0.55, 1000.0)                   # a change still acts after the dead time
+    assert servo.advance(0.55, 0.02) == 1.0
+    assert abs(servo.advance(0.57, 0.05) - 0.6) < 1e-12
+
+
 # ---- Moon2.0's engine start: the reference trace's figures -----------------------------
 STAGE1 = StageSpec(31.212, 3.1212, 567.151258333333, 121.0, isp_s=260.0, engine="moon2",
                    curve=moon2_ramp())

@@ -339,13 +339,22 @@ class RigidLauncher(MissionCommands):
         sense(), for links that take one sample per DATA."""
         return self.sense()
 
-    def actuate(self, readback: ActuatorReadback | None) -> None:
-        """What the board drove: the servo pulses command the valves from now."""
+    def actuate(self, readback: ActuatorReadback | None, at: float | None = None) -> None:
+        """What the board drove: the servo pulses command the valves from now
+        (or from `at`, the start of a step already advanced over, when
+        actuation_lags() said that step could not feel them)."""
         self._last_readback = readback
         if readback is None or readback.valve_us is None:
             return
+        t = self._t if at is None else at
         for servo, pulse in zip(self._servos, readback.valve_us):
-            servo.command(self._t, float(pulse))
+            servo.command(t, float(pulse))
+
+    def actuation_lags(self) -> bool:
+        """Whether the next advance() is the same whatever actuate() is given
+        now: every servo's dead time is longer than the step, so the runner
+        may advance first and actuate after, while the box runs the step."""
+        return all(s.lags(self.next_physics_dt) for s in self._servos)
 
     def advance(self) -> bool:
         """One physics step (cut at the next DATA time). True when it

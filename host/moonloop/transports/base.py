@@ -68,6 +68,26 @@ def supports_plant(link: object) -> bool:
     return bool(getattr(link, "plant", False)) and callable(getattr(link, "plant_step", None))
 
 
+class SplitPlantLink(PlantLink, Protocol):
+    """A plant link whose step can be started and finished apart:
+    plant_begin(dt_s, sample) hands the step to the box and returns at once,
+    plant_end() waits for it and returns what plant_step would have. The
+    host may compute meanwhile (its physics step, while the box runs its
+    own: runner.Runner's plant loop). plant_step is begin then end."""
+
+    def plant_begin(self, dt_s: float, sample: SensorSample) -> None:
+        """Starts the step; at most one step is in flight."""
+
+    def plant_end(self) -> ActuatorReadback:
+        """The readback of the step in flight."""
+
+
+def supports_split_plant(link: object) -> bool:
+    """Whether the runner may overlap its physics with the box's step."""
+    return (supports_plant(link) and callable(getattr(link, "plant_begin", None))
+            and callable(getattr(link, "plant_end", None)))
+
+
 NS_PER_S = 1_000_000_000
 
 

@@ -92,6 +92,7 @@ class SilLink(StreamLink):
         self._clock = StepClock()
         self._readback_fd = -1
         self._act_buffer = b""
+        self._tick_in_flight: int | None = None     # t_us of the TICK awaiting its ACT
         self._proc: subprocess.Popen[bytes] | None = None
         self._stderr: tempfile._TemporaryFileWrapper[bytes] | None = None
         self._in_fd = -1
@@ -141,9 +142,17 @@ class SilLink(StreamLink):
 
     def plant_step(self, dt_s: float, sample: SensorSample) -> ActuatorReadback:
         """TICK to the accumulated time (integer us), then the box's ACT."""
+        self.plant_begin(dt_s, sample)
+        return self.plant_end()
+
+    def plant_begin(self, dt_s: float, sample: SensorSample) -> None:
+        """plant_step's first half: the TICK goes out and the box runs to it
+        while the caller computes (transports.base.SplitPlantLink)."""
         if not self.plant or self._readback_fd < 0:
             raise LinkError(f"{self.name}: plant_step needs the link opened in plant "
                             "mode (SilLink(..., plant=True), LinkOptions(plant=True))")
+        if self._tick_in_flight is not None:
+            raise LinkError(f"{self.name}: a plant step is already in flight (plant_end first)")
         self._clock.advance(dt_s, self.name)
         t_us = self._clock.us
         try:
@@ -151,6 +160,13 @@ class SilLink(StreamLink):
                       self.plant_timeout_s)
         except LinkError as e:
             raise LinkError(self._death_note() if self._exited() else str(e)) from None
+        self._tick_in_flight = t_us
+
+    def plant_end(self) -> ActuatorReadback:
+        """plant_step's second half: the box's ACT for the TICK in flight."""
+        t_us, self._tick_in_flight = self._tick_in_flight, None
+        if t_us is None:
+            raise LinkError(f"{self.name}: no plant step in flight (plant_begin first)")
         line = self._read_act_line(t_us)
         readback = parse_act_line(line, t_us)
         if readback is None:

@@ -86,6 +86,7 @@ class LockstepBoard:
         self.config = config or BoardConfig()
         self._proc: subprocess.Popen[bytes] | None = None
         self._buffer = b""
+        self._deadline: float | None = None    # a command in flight: when it is overdue
 
     # ---- process ---------------------------------------------------------
     def start(self) -> None:
@@ -159,14 +160,28 @@ class LockstepBoard:
     def command(self, line: str, emulated_s: float) -> dict[str, Any]:
         """Sends one command; returns its answer. Raises BoardError when the
         board refuses it (the answer's message) or dies."""
+        self.send_command(line, emulated_s)
+        return self.answer()
+
+    def send_command(self, line: str, emulated_s: float) -> None:
+        """The first half of command(): sends the line and returns at once;
+        answer() reads what it gives. One command in flight at a time."""
         if self._proc is None or self._proc.stdin is None:
             raise BoardError("simavr board not started")
+        if self._deadline is not None:
+            raise BoardError("simavr board: a command is still in flight (read its answer first)")
         try:
             self._proc.stdin.write(line.encode() + b"\n")
             self._proc.stdin.flush()
         except OSError as e:
             raise BoardError(f"simavr board gone: {e}; {self._stderr_tail()}") from e
-        deadline = time.monotonic() + WALL_MARGIN_S + emulated_s
+        self._deadline = time.monotonic() + WALL_MARGIN_S + emulated_s
+
+    def answer(self) -> dict[str, Any]:
+        """The answer of the command sent by send_command()."""
+        if self._deadline is None:
+            raise BoardError("simavr board: no command in flight")
+        deadline, self._deadline = self._deadline, None
         reply = json.loads(self._read_line(deadline))
         if not reply.get("ok"):
             raise BoardError(f"simavr board: {reply.get('error', reply)}")
@@ -192,9 +207,14 @@ class LockstepBoard:
         """One physics step: the parts show `sample`, `data` joins the bytes
         being fed at the line rate, the MCU runs exactly `cycles` (the board
         keeps consecutive steps' targets exact)."""
+        self.step_begin(cycles, sample, data)
+        return self.answer()
+
+    def step_begin(self, cycles: int, sample: SensorSample, data: bytes = b"") -> None:
+        """step() without waiting: its answer comes from answer()."""
         payload = data.hex() if data else "-"
-        return self.command(f"step {cycles} {sensor_words(sample)} {payload}",
-                            emulated_s=cycles / self.config.freq_hz)
+        self.send_command(f"step {cycles} {sensor_words(sample)} {payload}",
+                          emulated_s=cycles / self.config.freq_hz)
 
     def fault(self, part: str, mode: str) -> dict[str, Any]:
         return self.command(f"fault {part} {mode}", 0.0)
@@ -267,6 +287,7 @@ class SimavrLink:
     _clock: StepClock = field(default_factory=StepClock)
     _cycles_run: int = 0            # cycles asked for by plant steps so far
     _rx_last: int = 0               # plant mode: cycle the last fed byte became readable
+    _step_target: int | None = None # plant mode: the cycle the step in flight ends at
 
     def open(self) -> None:
         self._board = LockstepBoard(self.config)
@@ -298,18 +319,36 @@ class SimavrLink:
         """One `step` command: dt_s of emulated time (whole cycles, the
         remainder carried to the next step), with the sensors at `sample`
         and the bytes sent since the last step fed on the way."""
+        self.plant_begin(dt_s, sample)
+        return self.plant_end()
+
+    def plant_begin(self, dt_s: float, sample: SensorSample) -> None:
+        """plant_step's first half: the `step` command goes out and the board
+        runs it while the caller computes (transports.base.SplitPlantLink)."""
         board = self._require()
         if not self.plant:
             raise LinkError(f"{self.name}: plant_step needs the link built in plant mode "
                             "(SimavrLink(plant=True), LinkOptions(plant=True))")
-        self._clock.advance(dt_s, self.name)
-        target = self._clock.cycles(self.config.freq_hz)
+        if self._step_target is not None:
+            raise LinkError(f"{self.name}: a plant step is already in flight (plant_end first)")
+        clock = StepClock()
+        clock.ns = self._clock.ns
+        clock.advance(dt_s, self.name)
+        target = clock.cycles(self.config.freq_hz)
         cycles = target - self._cycles_run
         if cycles <= 0:
             raise ValueError(f"{self.name}: plant step of {dt_s!r} s is shorter than one "
                              f"cycle at {self.config.freq_hz} Hz")
-        data, self._outgoing = bytes(self._outgoing), bytearray()
-        reply = board.step(cycles, sample, data)
+        board.step_begin(cycles, sample, bytes(self._outgoing))
+        self._clock, self._outgoing, self._step_target = clock, bytearray(), target
+
+    def plant_end(self) -> ActuatorReadback:
+        """plant_step's second half: the board's answer to the step in flight."""
+        board = self._require()
+        if self._step_target is None:
+            raise LinkError(f"{self.name}: no plant step in flight (plant_begin first)")
+        target, self._step_target = self._step_target, None
+        reply = board.answer()
         self._cycles_run = target
         self._keep(bytes.fromhex(reply["out"]), self._step_exchange(reply))
         return readback_from_reply(reply, self.config.freq_hz)

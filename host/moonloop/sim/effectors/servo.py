@@ -43,16 +43,26 @@ class Servo:
     opening: float = 0.0
     _pending: deque = field(default_factory=deque)   # (t, command), oldest first
     _delayed: float = 0.0
+    _last: float | None = None                       # the last command given
     _max_pending: int = 4096                         # bounded: a dead time is short
 
     def command(self, t: float, pulse_us: float) -> None:
-        """The board drives this pulse width from time t on."""
+        """The board drives this pulse width from time t on. A repeat of the
+        last command changes nothing, whether or not it has reached the
+        valve yet (so a command given after advance() over a step shorter
+        than the dead time has the same effect as one given before it)."""
         c = opening_of_pulse(pulse_us)
-        if self._pending and self._pending[-1][1] == c:
+        if c == self._last:
             return
+        self._last = c
         if len(self._pending) >= self._max_pending:
             self._pending.popleft()
         self._pending.append((t, c))
+
+    def lags(self, dt: float) -> bool:
+        """Whether a command given now cannot move the valve within the next
+        dt (the dead time is longer)."""
+        return self.spec.dead_time_s > dt + 1e-9
 
     def advance(self, t0: float, dt: float) -> float:
         """Move from t0 to t0 + dt; returns the opening at t0 + dt. A command
