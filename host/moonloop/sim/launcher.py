@@ -47,6 +47,8 @@ from .world import Truth, World
 
 _MAX_SEGMENTS = 4           # per physics step: burnout, lift-off, the rest
 _EPS_T = 1e-9
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -64,7 +66,7 @@ class _Linear:
         first = self.first + grain_kg * self.grain_first
         com = first / m
         about_origin = self.about_origin + grain_kg * self.grain_about_origin
-        inertia = about_origin - m * (float(com @ com) * np.eye(3) - np.outer(com, com))
+        inertia = about_origin - m * (float(com @ com) * _EYE3 - com[:, None] * com[None, :])
         return MassProperties(m, com, inertia)
 
 
@@ -203,6 +205,8 @@ class RigidLauncher(MissionCommands):
         self._servos = [Servo(settings.servo) for _ in range(nozzles.N_NOZZLES)]
         self._openings = np.zeros(nozzles.N_NOZZLES)          # the valves now
         self._step_openings = np.zeros(nozzles.N_NOZZLES)     # their mean over the physics step
+        self._any_open = False                                # any of them above 0
+        self._kept: tuple | None = None                       # _evaluate's valve-free part, kept
         self._open_time = np.zeros(nozzles.N_NOZZLES)
         self._gas_kg = 0.0
         self._gyro = Itg3200(settings.gyro, self._rng)
@@ -504,6 +508,7 @@ class RigidLauncher(MissionCommands):
         """Servo positions over the step: their mean is what the nozzles see."""
         after = np.array([s.advance(t0, h) for s in self._servos])
         self._step_openings = 0.5 * (self._openings + after)      # exact for a ramp
+        self._any_open = bool(np.any(self._step_openings > 0.0))
         self._openings = after
         self._open_time += self._step_openings * h
         if self.settings.nozzles is not None:
@@ -587,35 +592,53 @@ class RigidLauncher(MissionCommands):
         return derivative(y, ev.gravity, ev.force, ev.torque, ev.props.mass, ev.props.inertia, rate,
                           ev.rotation)
 
-    def _evaluate(self, t: float, y: np.ndarray) -> "_Evaluation":
-        r, v = y[state.R], y[state.V]
-        rotation = quaternion.to_matrix(y[state.Q])
-        grain = float(y[state.PROPELLANT + self._active]) if self._active < self._n_stages else 0.0
-        props = self._linear.at(max(grain, 0.0))
-        rn = float(vec.norm(r))
-        g = -self._gm_dyn / rn ** 3 * r
-        if self.mission.j2 and self.mission.gravity:
-            g = g + np.array(gravity.j2(*r, tuple(self._axis), self._gm, self._radius))
-        rho, p = self._air(rn - self._radius)
-        world = World(rho, p, self._air_velocity(r, v), g)
-        truth = Truth(r, v, rotation, y[state.W], props)
+    def _evaluate(self, t: float, y: np.ndarray, keep: bool = False) -> "_Evaluation":
+        """Every effector's force and torque at (t, y). With `keep`, what does
+        not depend on the valves (mass properties, gravity, air, engine,
+        aerodynamics) is kept for the next call at the same t, y and command
+        state: sense() evaluates the state that the next step's first RK4
+        stage evaluates again, with new valve openings only. The sum is
+        formed in the same order either way, so the numbers are the same."""
+        key = (t, y.tobytes(), self._active, self._rt, self._stage_state, self._aborted,
+               self._ignition_t)
+        kept = self._kept
+        if kept is not None and kept[0] == key:
+            props, g, rotation, truth, world, flow, engine_ft, aero_ft = kept[1]
+        else:
+            r, v = y[state.R], y[state.V]
+            rotation = quaternion.to_matrix(y[state.Q])
+            grain = (float(y[state.PROPELLANT + self._active]) if self._active < self._n_stages
+                     else 0.0)
+            props = self._linear.at(max(grain, 0.0))
+            rn = float(vec.norm(r))
+            g = -self._gm_dyn / rn ** 3 * r
+            if self.mission.j2 and self.mission.gravity:
+                g = g + np.array(gravity.j2(*r, tuple(self._axis), self._gm, self._radius))
+            rho, p = self._air(rn - self._radius)
+            world = World(rho, p, self._air_velocity(r, v), g)
+            truth = Truth(r, v, rotation, y[state.W], props)
+            flow = 0.0
+            engine_ft = aero_ft = None
+            if self._burning() and grain > 0.0:
+                out = self._engine_output(t, p)
+                flow = out.flow_kg_s
+                cmd = engine.EngineCommand(out.thrust_n, self._stage_bases[self._active],
+                                           self._tilts[self._active])
+                engine_ft = engine.force_torque(truth, world, cmd)
+            if rho > 0.0:
+                aero_ft = aero.force_torque(truth, world, self._aero_now)
+            if keep:
+                self._kept = (key, (props, g, rotation, truth, world, flow, engine_ft, aero_ft))
         force, torque = np.zeros(3), np.zeros(3)
-        flow = 0.0
-        if self._burning() and grain > 0.0:
-            out = self._engine_output(t, p)
-            flow = out.flow_kg_s
-            cmd = engine.EngineCommand(out.thrust_n, self._stage_bases[self._active],
-                                       self._tilts[self._active])
-            f, tau = engine.force_torque(truth, world, cmd)
-            force, torque = force + f, torque + tau
+        if engine_ft is not None:
+            force, torque = force + engine_ft[0], torque + engine_ft[1]
         n = self.settings.nozzles
-        if n is not None and self._active < n.stage and np.any(self._step_openings > 0.0):
+        if n is not None and self._active < n.stage and self._any_open:
             cmd = nozzles.NozzleCommand(tuple(self._step_openings), self._feed_pa())
             f, tau = nozzles.force_torque(truth, world, cmd, n.geometry, n.gas)
             force, torque = force + f, torque + tau
-        if rho > 0.0:
-            f, tau = aero.force_torque(truth, world, self._aero_now)
-            force, torque = force + f, torque + tau
+        if aero_ft is not None:
+            force, torque = force + aero_ft[0], torque + aero_ft[1]
         return _Evaluation(props, g, force, torque, flow, rotation)
 
     def _aero_spec(self) -> aero.AeroSpec:
@@ -639,13 +662,12 @@ class RigidLauncher(MissionCommands):
         reaction (the centripetal acceleration less gravity), in flight the
         force sum the integrator uses, over the mass."""
         y = self._y
-        rotation = self._rotation()
         if self._on_pad:
             r = y[state.R]
             centripetal = self._w_earth * vec.cross(self._axis, y[state.V])
             g = -self._gm_dyn / float(vec.norm(r)) ** 3 * r
-            return rotation.T @ (centripetal - g)
-        ev = self._evaluate(self._t, y)
+            return self._rotation().T @ (centripetal - g)
+        ev = self._evaluate(self._t, y, keep=True)
         return ev.force / ev.props.mass
 
     # ---- engine and stages ---------------------------------------------------------------
