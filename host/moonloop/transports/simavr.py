@@ -350,15 +350,19 @@ class SimavrLink:
         target, self._step_target = self._step_target, None
         reply = board.answer()
         self._cycles_run = target
-        self._keep(bytes.fromhex(reply["out"]), self._step_exchange(reply))
+        if reply.get("rx_last"):
+            self._rx_last = int(reply["rx_last"])
+        out = bytes.fromhex(reply["out"])
+        if self.config.terminator in out:     # a block ends here: it gets this step's stamps
+            self._keep(out, self._step_exchange(reply))
+        else:
+            self._partial += out
         return readback_from_reply(reply, self.config.freq_hz)
 
     def _step_exchange(self, reply: dict[str, Any]) -> Exchange:
         """Stamps of a step; the latency spans steps (a DATA fed in one step
         may be answered in a later one)."""
         exchange = exchange_from_reply(reply, self.config.freq_hz)
-        if reply.get("rx_last"):
-            self._rx_last = int(reply["rx_last"])
         tx_last = int(reply.get("tx_last") or 0)
         if tx_last and self._rx_last and tx_last >= self._rx_last:
             exchange.latency_s = (tx_last - self._rx_last) / self.config.freq_hz
