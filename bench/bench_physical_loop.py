@@ -32,6 +32,7 @@ Run: .venv/bin/python bench/bench_physical_loop.py [--seconds 20] [--repeat 3]
 from __future__ import annotations
 
 import argparse
+import resource
 import subprocess
 import sys
 import tempfile
@@ -51,13 +52,25 @@ from moonloop.transports.simavr import DEFAULT_FREQ_HZ, LAUNCHER_ELF  # noqa: E4
 sys.path.insert(0, str(REPO / "bench"))
 import bench_plant  # noqa: E402
 
+# A tree from before RunOptions.overlap (for before/after figures: copy this
+# file into it) has the serial order only.
+HAS_OVERLAP = "overlap" in RunOptions.__dataclass_fields__
 MISSIONS = {"vector-bench": REPO / "missions" / "vector-bench.toml",
             "wikilauncher-6dof": REPO / "missions" / "wikilauncher-6dof.toml"}
 CLOSED = (1000.0, 1000.0, 1000.0, 1000.0)
 
 
-def fly(path: Path, spec: str, seconds: float, overlap: bool, out: Path) -> tuple[float, float, int]:
-    """(emulated s, runner wall s, physics steps) of one flight."""
+def _children_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def fly(path: Path, spec: str, seconds: float, overlap: bool, out: Path
+        ) -> tuple[float, float, int, float, float]:
+    """(emulated s, runner wall s, physics steps, host CPU s, box CPU s) of
+    one flight. The CPU times (this process', and the box process' once it
+    has exited) say what each half costs whatever else the machine runs."""
+    cpu0, box0 = time.process_time(), _children_cpu()
     mission = load_mission(path)
     link = make_link(spec, LinkOptions(plant=True, app="launcher"))
     result = run_session(mission, RigidLauncher(mission, end_time=seconds), link, SessionConfig(
@@ -65,11 +78,12 @@ def fly(path: Path, spec: str, seconds: float, overlap: bool, out: Path) -> tupl
                             f"{time.monotonic_ns()}",
         plots=False, duration_s=seconds,
         options=RunOptions(timeout_s=mission.timeout_s, retries=mission.retries,
-                           overlap=overlap)))
+                           **({"overlap": overlap} if HAS_OVERLAP else {}))))
     if not result.ok:
         sys.exit(f"bench_physical_loop: {path.name} over {spec} failed: {result.aborted}")
     s = result.summary
-    return float(s["t_end_s"]), float(s["wall_time_s"]), int(s["link"]["plant_steps"])
+    return (float(s["t_end_s"]), float(s["wall_time_s"]), int(s["blocks"]["plant_steps"]),
+            time.process_time() - cpu0, _children_cpu() - box0)
 
 
 def host_alone(path: Path, seconds: float) -> tuple[float, float]:
@@ -103,19 +117,22 @@ def main() -> None:
             path = MISSIONS[name]
             ratios: dict[tuple[str, bool], float] = {}
             for spec in links:
-                for overlap in (True, False):
+                for overlap in ((True, False) if HAS_OVERLAP else (False,)):
                     runs = [fly(path, spec, args.seconds, overlap, Path(tmp)) for _ in range(repeat)]
-                    t, wall, steps = min(runs, key=lambda r: r[1] / r[0])
+                    t, wall, steps, host_cpu, box_cpu = min(runs, key=lambda r: r[1] / r[0])
                     ratios[(spec, overlap)] = t / wall
                     line = (f"  {name:18s} {spec:6s} {'overlap' if overlap else 'serial ':7s}: "
                             f"{t:g} s in {wall:.2f} s wall = {t / wall:5.1f}x real time, "
                             f"{wall / steps * 1e6:4.0f} us a physics step")
                     if spec == "simavr":
                         line += f", {DEFAULT_FREQ_HZ * t / wall / 1e6:.0f} M emulated cycles/s"
+                    line += (f"; CPU a step: host {host_cpu / steps * 1e6:.0f} us, "
+                             f"box {box_cpu / steps * 1e6:.0f} us")
                     print(line)
-            if ("sil", True) in ratios and ("simavr", True) in ratios:
-                print(f"  {name:18s} simavr / SIL (overlap): "
-                      f"{ratios[('simavr', True)] / ratios[('sil', True)]:.2f}")
+            for overlap in (True, False):
+                if ("sil", overlap) in ratios and ("simavr", overlap) in ratios:
+                    print(f"  {name:18s} simavr / SIL ({'overlap' if overlap else 'serial'}): "
+                          f"{ratios[('simavr', overlap)] / ratios[('sil', overlap)]:.2f}")
             t, wall = min((host_alone(path, args.seconds) for _ in range(repeat)),
                           key=lambda r: r[1] / r[0])
             print(f"  {name:18s} host alone (rigid body, valves closed, no box): "

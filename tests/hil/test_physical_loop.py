@@ -57,8 +57,11 @@ def test_the_bench_reaches_its_step_and_stays_near_it(bench_runs, spec):
     assert b["peak_deg"] < 15.0                    # stable: no runaway past the step
     assert b["steady_state_error_deg"] < 2.0
     assert sum(summary["valve_duty"]) > 0.0        # the valves the board drove did it
-    # the pivot: the body turned about y_b only
+    # the pivot: the body turned about y_b only, and stayed where it was
+    # (no apogee: it never flew; each step's push is undone by the pivot)
     assert np.max(np.abs(states["wx"])) < 1e-9 and np.max(np.abs(states["wz"])) < 1e-9
+    assert np.ptp(states["altitude"]) < 1e-6
+    assert "apogee" not in [e["name"] for e in summary["events"]]
 
 
 def test_sil_and_simavr_fly_the_same_bench_response(bench_runs):

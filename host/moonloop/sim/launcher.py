@@ -12,6 +12,10 @@ runner replaces `step()` by one exchange per physics step:
         if sim.advance():          # True at the next DATA time (or the end)
             break
 
+(with `actuation_lags()` true, the runner may call advance() before it has
+the readback and actuate(readback, at=the step's start) after: the same
+numbers, while the box runs the step.)
+
 Each `advance()` follows 42's SimStep order: the environment at the truth,
 the actuators (servo valves from the last readback), forces and torques
 (engine, nozzles, aerodynamics, each about the current centre of mass),
@@ -745,7 +749,9 @@ class RigidLauncher(MissionCommands):
             self._ground_contact()
             return True
         s0, s1 = _radial_speed(y0), _radial_speed(y1)
-        if s0 > 0.0 >= s1:
+        # On the bench the pivot puts the body back after every step: the
+        # radial speed within a step is the nozzles' push, not a flight.
+        if s0 > 0.0 >= s1 and self.settings.bench is None:
             f = s0 / (s0 - s1)
             ta = t0 + f * (t1 - t0)
             ev = self._event("apogee", t=ta, altitude_m=_hermite_radius(y0, y1, t1 - t0, f) - self._radius)

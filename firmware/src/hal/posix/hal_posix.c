@@ -345,7 +345,12 @@ void hal_idle(uint32_t timeout_us)
     };
     const nfds_t count = pfd[1].fd >= 0 ? 2 : 1;
     int ready = 0;
-    const uint32_t spin_us = timeout_us < POSIX_SPIN_US ? timeout_us : POSIX_SPIN_US;
+    /* On the virtual clock the next TICK comes only once the host has
+     * integrated a physics step (hundreds of microseconds), and the runner
+     * does that while the box runs its own step: spinning here would only
+     * take a core from the host. */
+    const uint32_t spin_cap = hal.readback_fd >= 0 ? 0u : POSIX_SPIN_US;
+    const uint32_t spin_us = timeout_us < spin_cap ? timeout_us : spin_cap;
     for (uint32_t start = posix_wall_us(); ready == 0 && posix_wall_us() - start < spin_us;) {
         ready = poll(pfd, count, 0);
     }
