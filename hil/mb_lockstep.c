@@ -104,8 +104,10 @@ static bool mb_answered(const mb_board *b, void *ctx)
     return b->uart.rxq_count == 0 && b->uart.terminators >= g->replies_wanted;
 }
 
-/* target: the cycle a step aimed at, reported by `step` only (NULL). */
-static void mb_reply_exchange(mb_board *b, FILE *out, bool answered, const uint64_t *target)
+/* target: the cycle a step aimed at, reported by `step` only (NULL).
+ * brief: only the readback after the stamps (`pstep` when no block ended). */
+static void mb_reply_exchange_as(mb_board *b, FILE *out, bool answered, const uint64_t *target,
+                                 bool brief)
 {
     const mb_uart *u = &b->uart;
     fprintf(out, "{\"ok\":true,\"answered\":%s,\"out\":\"", answered ? "true" : "false");
@@ -115,9 +117,17 @@ static void mb_reply_exchange(mb_board *b, FILE *out, bool answered, const uint6
             u->rx_first, u->rx_last, u->tx_first, u->tx_last, u->terminators);
     if (target)
         fprintf(out, "\"target\":%" PRIu64 ",", *target);
-    mb_report_state(b, out);
+    if (brief)
+        mb_report_readback(b, out);
+    else
+        mb_report_state(b, out);
     fputs("}\n", out);
     fflush(out);
+}
+
+static void mb_reply_exchange(mb_board *b, FILE *out, bool answered, const uint64_t *target)
+{
+    mb_reply_exchange_as(b, out, answered, target, false);
 }
 
 static bool mb_check_cycles(mb_board *b, uint64_t cycles, FILE *out)
@@ -211,17 +221,21 @@ static uint64_t mb_step_target(const mb_session *s, uint64_t cycles)
 
 /* step CYCLES GX GY GZ AX AY AZ TEMP HEX|-: one physics step in one round
  * trip. The parts show the values, the bytes join the receive queue (fed at
- * the line rate, on across later steps if need be), the core runs CYCLES. */
-static void mb_cmd_step(mb_session *s, char **argv, unsigned argc, FILE *out)
+ * the line rate, on across later steps if need be), the core runs CYCLES.
+ * pstep (brief): the same step; unless the firmware ended a block (sent a
+ * terminator) during it, the answer stops after the readback (servo_us,
+ * coil_duty, cycle, freq), a third of the full answer to write and parse. */
+static void mb_cmd_step(mb_session *s, char **argv, unsigned argc, FILE *out, bool brief)
 {
     mb_board *b = s->board;
     uint64_t cycles;
     double v[7];
     if (argc != 10 || !mb_parse_u64(argv[1], &cycles)) {
-        mb_reply_error(out, "usage: step CYCLES GX GY GZ AX AY AZ TEMP HEX|-", NULL);
+        mb_reply_error(out, brief ? "usage: pstep CYCLES GX GY GZ AX AY AZ TEMP HEX|-"
+                                  : "usage: step CYCLES GX GY GZ AX AY AZ TEMP HEX|-", NULL);
         return;
     }
-    if (!mb_check_cycles(b, cycles, out) || !mb_parse_sensor_values(argv + 2, v, out, "step"))
+    if (!mb_check_cycles(b, cycles, out) || !mb_parse_sensor_values(argv + 2, v, out, argv[0]))
         return;
     long n = mb_unhex(argv[9]);
     if (n < 0) {
@@ -242,7 +256,8 @@ static void mb_cmd_step(mb_session *s, char **argv, unsigned argc, FILE *out)
         return;
     }
     s->step_end = target;
-    mb_reply_exchange(b, out, b->uart.terminators > 0, &target);
+    const bool answered = b->uart.terminators > 0;
+    mb_reply_exchange_as(b, out, answered, &target, brief && !answered);
 }
 
 /* sensors GX GY GZ AX AY AZ TEMP: rad/s, m/s^2, deg C */
@@ -324,8 +339,8 @@ static bool mb_dispatch(mb_session *s, char *line, FILE *out)
     if (argc == 0)
         return true;
     const char *cmd = argv[0];
-    if (strcmp(cmd, "step") == 0) {
-        mb_cmd_step(s, argv, argc, out);
+    if (strcmp(cmd, "step") == 0 || strcmp(cmd, "pstep") == 0) {
+        mb_cmd_step(s, argv, argc, out, cmd[0] == 'p');
         return true;
     }
     if (strcmp(cmd, "xfer") == 0 || strcmp(cmd, "run") == 0 || strcmp(cmd, "reset") == 0)
@@ -351,7 +366,7 @@ static bool mb_dispatch(mb_session *s, char *line, FILE *out)
         mb_reply_ok(b, out);
         return false;
     } else
-        mb_reply_error(out, "unknown command '%s' (step xfer run sensors fault flip stack state reset quit)", cmd);
+        mb_reply_error(out, "unknown command '%s' (step pstep xfer run sensors fault flip stack state reset quit)", cmd);
     return true;
 }
 

@@ -76,3 +76,14 @@ void mb_report_state(const mb_board *b, FILE *out)
             mb_uart_frame_cycles(&b->uart), mb_uart_baud(&b->uart),
             mb_uart_parity_on(&b->uart) ? "true" : "false");
 }
+
+void mb_report_readback(const mb_board *b, FILE *out)
+{
+    const mb_acts *a = &b->acts;
+    fputs("\"acts\":{\"servo_us\":[", out);
+    for (unsigned ch = 0; ch < MB_SERVO_COUNT; ch++)
+        fprintf(out, "%s%.4f", ch ? "," : "", mb_acts_servo_intended_us(a, ch));
+    fprintf(out, "],\"coil_duty\":[%.6f,%.6f]},\"cycle\":%" PRIu64 ",\"freq\":%" PRIu32,
+            mb_acts_coil_duty(a, 0), mb_acts_coil_duty(a, 1), (uint64_t)b->avr->cycle,
+            b->avr->frequency);
+}

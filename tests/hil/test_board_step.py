@@ -177,3 +177,34 @@ def test_a_plant_step_started_apart_is_the_same_step(plant_link):
         plant_link.plant_end()
     whole = plant_link.plant_step(0.005, QUIET)
     assert 0 <= round((whole.t_s - split.t_s) * FREQ) - STEP_5MS <= MAX_OVERSHOOT
+
+
+def test_pstep_is_step_with_a_brief_answer_between_blocks(board_factory, firmware_elf):
+    """`pstep` runs the same step as `step` (two boards fed the same INIT,
+    DATA and samples end every step on the same cycle with the same bytes
+    out and the same readback); its answer is the full one in the steps
+    where the firmware ended a block, and stops after the readback in the
+    others."""
+    lines = TRANSCRIPT.read_text().splitlines()
+    full, brief = board_factory(firmware_elf), board_factory(firmware_elf)
+    blocks = [lines[0].encode() + b"\0"] + [l.encode() + b"\0" for l in lines[1:6]]
+    ended = 0
+    for k in range(120):                                  # 0.6 s: INIT and five DATA answered
+        data = blocks[k // 20] if k % 20 == 0 and k // 20 < len(blocks) else b""
+        sample = SensorSample((0.01 * k, -0.02, 0.03), (0.1, 0.2, 9.8), 24.0)
+        a = full.step(STEP_5MS, sample, data)
+        full_cycle = a["cycle"]
+        brief.step_begin(STEP_5MS, sample, data, brief=True)
+        b = brief.answer()
+        for key in ("answered", "out", "rx_first", "rx_last", "tx_first", "tx_last", "replies",
+                    "target", "cycle", "freq"):
+            assert a[key] == b[key], (k, key)
+        assert a["acts"]["servo_us"] == b["acts"]["servo_us"]
+        assert a["acts"]["coil_duty"] == b["acts"]["coil_duty"]
+        assert full_cycle == b["cycle"]
+        if a["replies"]:
+            ended += 1
+            assert b == {**a}, k                          # a block ended: the full answer
+        else:
+            assert "counters" not in b and set(b["acts"]) == {"servo_us", "coil_duty"}
+    assert ended >= 5                                     # the CTRLs: the full answers were seen

@@ -210,11 +210,14 @@ class LockstepBoard:
         self.step_begin(cycles, sample, data)
         return self.answer()
 
-    def step_begin(self, cycles: int, sample: SensorSample, data: bytes = b"") -> None:
-        """step() without waiting: its answer comes from answer()."""
+    def step_begin(self, cycles: int, sample: SensorSample, data: bytes = b"",
+                   brief: bool = False) -> None:
+        """step() without waiting: its answer comes from answer(). With
+        `brief`, the board's `pstep`: the same step, its answer cut after the
+        readback unless a block ended in it (docs/hil.md)."""
         payload = data.hex() if data else "-"
-        self.send_command(f"step {cycles} {sensor_words(sample)} {payload}",
-                          emulated_s=cycles / self.config.freq_hz)
+        self.send_command(f"{'pstep' if brief else 'step'} {cycles} {sensor_words(sample)} "
+                          f"{payload}", emulated_s=cycles / self.config.freq_hz)
 
     def fault(self, part: str, mode: str) -> dict[str, Any]:
         return self.command(f"fault {part} {mode}", 0.0)
@@ -339,7 +342,7 @@ class SimavrLink:
         if cycles <= 0:
             raise ValueError(f"{self.name}: plant step of {dt_s!r} s is shorter than one "
                              f"cycle at {self.config.freq_hz} Hz")
-        board.step_begin(cycles, sample, bytes(self._outgoing))
+        board.step_begin(cycles, sample, bytes(self._outgoing), brief=True)
         self._clock, self._outgoing, self._step_target = clock, bytearray(), target
 
     def plant_end(self) -> ActuatorReadback:
