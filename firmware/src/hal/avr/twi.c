@@ -289,11 +289,12 @@ static hal_status twi_run(uint8_t address, uint8_t reg, bool reading,
             return HAL_ERR_TIMEOUT;
         }
         /* Idle sleep until the next interrupt instead of spinning: the TWI
-         * interrupt of each byte wakes it (and every other interrupt: UART,
-         * Timer0 tick, Timer1 servo edges, so the time-out is still seen
-         * within one servo pulse of expiring). done is tested with
-         * interrupts off and sei takes effect after the next instruction,
-         * so an ISR that sets it cannot slip in before the sleep. */
+         * interrupt of each byte wakes it, and so does every other one
+         * (UART bytes, the Timer0 tick, Timer1's servo edges and overflow),
+         * so a time-out is seen at the first interrupt after it expires
+         * (docs/hardware.md, "TWI master"). done is tested with interrupts
+         * off and sei takes effect after the next instruction, so an ISR
+         * that sets it cannot slip in before the sleep. */
         cli();
         if (!twi.done) {
             sei();
