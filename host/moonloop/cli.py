@@ -79,6 +79,31 @@ def _add_link_options(p: argparse.ArgumentParser, required: bool = True) -> None
                    help="seed of the delay and loss draws (default 0)")
 
 
+def _add_clock_options(g: Any) -> None:
+    g.add_argument("--clock", choices=("lockstep", "deadline"), default=None,
+                   help="lockstep: the simulator waits for every CTRL (default; the "
+                        "mission's [clock] mode); deadline: it flies on, each CTRL applies at "
+                        "the simulated time it arrives, late and lost ones hold the last "
+                        "command (docs/host.md, \"Clocks\")")
+    g.add_argument("--deadline", type=float, metavar="MS", default=None,
+                   help="deadline clock: a CTRL later than this is late (default one TimeStep)")
+    g.add_argument("--late", choices=("apply", "drop"), default=None,
+                   help="deadline clock: a late CTRL applies on arrival (default) or is dropped")
+
+
+def _clock_settings(args: argparse.Namespace, mission: Any) -> Any:
+    """The mission's [clock], with what the command line changes."""
+    from .clock import ClockError, ClockSettings
+    base = getattr(mission, "clock", None) or ClockSettings()
+    try:
+        return ClockSettings(
+            args.clock or base.mode,
+            args.deadline / 1e3 if args.deadline is not None else base.deadline_s,
+            args.late or base.late)
+    except ClockError as e:
+        raise UserError(str(e)) from None
+
+
 def _stages_the_box_takes(mission: Any, kind: str) -> None:
     """moonloop's firmware drops an INIT with more stages than it holds and
     would fly the default guidance: refuse such a mission on the links that
@@ -211,6 +236,7 @@ def _add_run(sub: Any) -> None:
                    help="name of the run's folder (default MISSION-LINK-UTCTIME)")
     r.add_argument("--realtime", action="store_true",
                    help="pace steps to the wall clock (real boards); default: as fast as the link allows")
+    _add_clock_options(r)
     r.add_argument("--no-plots", action="store_true", help="do not draw PNG plots")
     r.add_argument("--diag", action=argparse.BooleanOptionalAction, default=None,
                    help="ask the black box for its DIAG counters at the end; a box "
@@ -292,7 +318,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         timeout_s=args.timeout if args.timeout is not None else mission.timeout_s,
         retries=args.retries if args.retries is not None else mission.retries,
         terminator=TERMINATORS[args.terminator or "nul"], realtime=args.realtime,
-        diag=diag, check_init=args.init_check)
+        diag=diag, check_init=args.init_check, clock=_clock_settings(args, mission))
     sim = _build_simulator(mission, six_dof, args.duration)
     config = SessionConfig(out_dir=pathlib.Path(args.out), run_id=args.run_id,
                            duration_s=args.duration, plots=not args.no_plots,
@@ -395,6 +421,95 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ---- study ------------------------------------------------------------------------
+def _add_study(sub: Any) -> None:
+    p = sub.add_parser("study", parents=[_common()], help="fly a mission once per case of a sweep",
+                       description="Studies that fly a mission many times.")
+    studies = p.add_subparsers(dest="study", metavar="STUDY", required=True)
+    s = studies.add_parser(
+        "link", parents=[_common()], help="what the link's delay, loss and jitter do to the control",
+        description="Fly MISSION once per combination of --delay, --loss and --jitter, under "
+                    "the deadline clock with the network in simulated time (docs/host.md, "
+                    "\"The link study\"). Writes OUT/<study-id>/: study.csv, study.md, "
+                    "study.png and each case's run folder.")
+    s.add_argument("mission", metavar="MISSION", help="missions/NAME.toml")
+    s.add_argument("--delay", default="0,20,50,100,200", metavar="MS,...",
+                   help="one-way network delays, ms (default 0,20,50,100,200)")
+    s.add_argument("--loss", default="0", metavar="P,...",
+                   help="block loss probabilities, each way (default 0)")
+    s.add_argument("--jitter", default="0", metavar="MS,...",
+                   help="uniform jitter, +- ms (default 0)")
+    s.add_argument("--seed", type=int, default=1, metavar="N",
+                   help="netem's seed, the same for every case (default 1)")
+    s.add_argument("--link", default="sil", metavar="LINK",
+                   help="sil (default) or simavr: the box under the network")
+    s.add_argument("--model", choices=("auto", "3dof", "6dof"), default="auto",
+                   help="as for run")
+    s.add_argument("--duration", type=float, metavar="S", default=None,
+                   help="end each run after S simulated seconds")
+    s.add_argument("--deadline", type=float, metavar="MS", default=None,
+                   help="a CTRL later than this is late (default one TimeStep)")
+    s.add_argument("--late", choices=("apply", "drop"), default="apply",
+                   help="a late CTRL applies on arrival (default) or is dropped")
+    s.add_argument("--timeout", type=float, metavar="S", default=None,
+                   help="wall seconds to wait for a CTRL that went out (default: the mission's)")
+    s.add_argument("--out", metavar="DIR", default="out", help="default out")
+    s.add_argument("--study-id", metavar="ID", default=None,
+                   help="name of the study's folder (default study-link-MISSION-UTCTIME)")
+    s.add_argument("--quiet", action="store_true", help="only the table's path")
+    s.set_defaults(func=_cmd_study_link)
+
+
+def _number_list(name: str, text: str, scale: float = 1.0) -> list[float]:
+    import math
+    try:
+        values = [float(v) * scale for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UserError(f"{name} {text!r}: expected numbers separated by commas") from None
+    if not values or not all(math.isfinite(v) and v >= 0 for v in values):
+        raise UserError(f"{name} {text!r}: expected numbers >= 0 separated by commas")
+    return values
+
+
+def _cmd_study_link(args: argparse.Namespace) -> int:
+    from .clock import ClockError, ClockSettings
+    from .study import LinkStudy, StudyError, run_link_study
+    from .transports.base import LinkError
+    _positive("--duration", args.duration)
+    _timeout(args.timeout)
+    if args.link.split(":")[0] not in ("sil", "simavr"):
+        raise UserError(f"--link {args.link}: the study flies sil or simavr (the network "
+                        "in simulated time needs a box on the simulator's clock)")
+    mission = _load_mission(argparse.Namespace(mission=args.mission, init=None))
+    delays = _number_list("--delay", args.delay, 1e-3)
+    losses = _number_list("--loss", args.loss)
+    jitters = _number_list("--jitter", args.jitter, 1e-3)
+    if any(p >= 1.0 for p in losses):
+        raise UserError(f"--loss {args.loss}: each probability must be < 1")
+    try:
+        clock = ClockSettings("deadline", args.deadline / 1e3 if args.deadline else None,
+                              args.late)
+    except ClockError as e:
+        raise UserError(str(e)) from None
+    six_dof = _six_dof(args, mission)
+    study = LinkStudy(mission=mission, link=args.link, six_dof=six_dof, delays_s=delays,
+                      losses=losses, jitters_s=jitters, seed=args.seed, clock=clock,
+                      duration_s=args.duration, timeout_s=args.timeout,
+                      out_dir=pathlib.Path(args.out), study_id=args.study_id)
+    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    try:
+        result = run_link_study(study, progress=progress)
+    except StudyError as e:
+        raise UserError(str(e)) from None
+    except LinkError as e:
+        print(f"moonloop study: {e}", file=sys.stderr)
+        return EXIT_ABORTED
+    if not args.quiet:
+        print(result.markdown)
+    print(f"study: {result.study_dir}/ (study.csv, study.md, study.png)")
+    return EXIT_OK
+
+
 # ---- main -------------------------------------------------------------------------
 ANALYZE_HELP = "mission analyses: inertia, camera, faulttree, pid, rotation"
 
@@ -415,6 +530,7 @@ def build_parser(analyze: bool = True) -> argparse.ArgumentParser:
     _add_run(sub)
     _add_replay(sub)
     _add_plot(sub)
+    _add_study(sub)
     if analyze:
         _register_analyze(sub)
     else:

@@ -17,6 +17,7 @@ from typing import Any
 
 from . import constants as C
 from . import protocol
+from .clock import CLOCKS, LATE_POLICIES, ClockSettings
 from .frames import FRAME_NAMES
 from .models.atmosphere import SpaceWeather
 from .models.vehicle import (ENGINE_MODELS, StageSpec, ThrustCurve, Vehicle, start_curve,
@@ -65,6 +66,7 @@ class Mission:
     retries: int = 3                     # resends of the same DATA before giving up
     source: str = ""
     rigid: Any = None                    # sim.config.RigidSettings: the [rigid] table, if any
+    clock: ClockSettings = ClockSettings()   # the [clock] table: lockstep or deadline
 
     def __post_init__(self) -> None:
         if self.vehicle is None:
@@ -121,6 +123,8 @@ _TABLES: dict[str, dict[str, tuple[str, str]]] = {
                "gm_m3_s2": ("pos", _POSITIVE),
                "engine": ("engine", " or ".join(ENGINE_MODELS))},
     "start": {"held_on_pad": ("bool", "true or false")},
+    "clock": {"mode": ("clock", " or ".join(CLOCKS)), "deadline_ms": ("pos", _POSITIVE),
+              "late": ("late", " or ".join(LATE_POLICIES))},
     "end": {"time_limit_s": ("pos", _POSITIVE), "orbit_min_perigee_m": ("nonneg", _NONNEG),
             "landing_speed_m_s": ("nonneg", _NONNEG)},
     "payload": {"cd": ("nonneg", _NONNEG), "reference_area_m2": ("nonneg", _NONNEG)},
@@ -173,9 +177,9 @@ class _Reader:
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise bad
             return value
-        if kind in ("frame", "atmosphere", "engine"):
+        if kind in ("frame", "atmosphere", "engine", "clock", "late"):
             allowed = {"frame": FRAME_NAMES, "atmosphere": ATMOSPHERE_MODELS,
-                       "engine": ENGINE_MODELS}[kind]
+                       "engine": ENGINE_MODELS, "clock": CLOCKS, "late": LATE_POLICIES}[kind]
             if value not in allowed:
                 raise bad
             return value
@@ -250,6 +254,10 @@ def _mission_from_toml(text: str, origin: str) -> Mission:
         gm=models.get("gm_m3_s2", C.EARTH_GM),
         held_on_pad=start.get("held_on_pad", True), source=origin,
         rigid=_rigid_settings(text, origin, vehicle),
+        clock=ClockSettings(tables["clock"].get("mode", "lockstep"),
+                            (tables["clock"]["deadline_ms"] / 1e3
+                             if "deadline_ms" in tables["clock"] else None),
+                            tables["clock"].get("late", "apply")),
         **{k: v for k, v in end.items()}, **{k: v for k, v in link.items()})
     return _checked(mission, origin)
 

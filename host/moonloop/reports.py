@@ -39,6 +39,8 @@ STATE_UNITS = {
     "qz": "quaternion", "pitch_deg": "deg from the local vertical", "wx": "rad/s",
     "wy": "rad/s", "wz": "rad/s", "ref_x": "unit vector", "ref_y": "unit vector",
     "ref_z": "unit vector", "attitude_error_deg": "deg", "estimate_error_deg": "deg",
+    # the deadline clock (clock.py): the command in effect
+    "cmd_age_ms": "ms", "cmd_latency_ms": "ms", "cmd_late": "0 or 1", "cmd_held": "0 or 1",
 }
 STATE_UNIT_PREFIXES = (("cycles_", "CPU cycles"), ("act_servo", "us"), ("act_coil", "-1..1"),
                        ("valve", "opening 0..1"))

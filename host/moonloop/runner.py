@@ -23,6 +23,7 @@ import time
 from typing import Any, Callable, Protocol
 
 from . import protocol
+from .clock import ClockSettings, CommandBook, emulated_latency_s, link_clock
 from .protocol import Ctrl, ProtocolError
 from .transports.base import Link, SensorSample, supports_plant
 
@@ -78,6 +79,8 @@ class RunOptions:
     check_init: bool = True
     progress: Callable[[float], None] | None = None   # called with T now and then
     progress_every: int = 200         # steps between progress calls
+    # lockstep (wait for every CTRL) or deadline (fly on; clock.py)
+    clock: ClockSettings = field(default_factory=ClockSettings)
 
 
 @dataclass
@@ -96,6 +99,7 @@ class RunStats:
     unexpected: int = 0               # well-formed blocks that are not CTRL
     not_unit: int = 0                 # accepted CTRLs whose vector is not unit
     realtime_overruns: int = 0        # steps that started late (--realtime)
+    paced_steps: int = 0              # steps paced to the wall clock
     init_resends: int = 0             # INIT sent again: the box had not accepted it
     init_confirmed: bool | None = None  # DIAG said the box holds INIT (None: not asked/no answer)
     unlogged: int = 0                 # stray blocks counted but not written (a flood)
@@ -116,6 +120,7 @@ class RunResult:
     summary: dict                     # the simulator's summary
     last_good_t: float | None
     diag: dict[str, float] | None = None
+    clock: dict[str, Any] = field(default_factory=lambda: {"mode": "lockstep"})
 
 
 class _History:
@@ -199,6 +204,8 @@ class Runner:
         self._last_good_t: float | None = None
         self._last_good_text = "none"
         self._strays = _Strays()
+        self._book: CommandBook[Ctrl] | None = None
+        self._link_clock = link_clock(link)
 
     def _now(self) -> float:
         return time.perf_counter() - self._t0
@@ -247,12 +254,21 @@ class Runner:
                 self.link.close()
             except LinkError as e:       # closing a dead link says nothing new
                 log.debug("closing %s: %s", self.link.name, e)
+        clock = (self._book.summary(self._link_clock) if self._book is not None
+                 else {"mode": self.opt.clock.mode})
         return RunResult(self.stats, aborted, self.sim.summary(),
-                         self._last_good_t, diag)
+                         self._last_good_t, diag, clock)
 
     def _loop(self) -> None:
+        if self.opt.clock.deadline:
+            self._book = CommandBook(self.opt.clock, self.sim.init.time_step)
+            set_virtual = getattr(self.link, "set_virtual", None)
+            if self._link_clock != "wall" and callable(set_virtual):
+                set_virtual(True)
         if supports_plant(self.link) and hasattr(self.sim, "advance"):
             self._plant_loop()
+        elif self._book is not None:
+            self._deadline_loop(self._book)
         else:
             self._data_loop()
 
@@ -301,6 +317,159 @@ class Runner:
         if opt.progress is not None:
             opt.progress(self._last_good_t or 0.0)
 
+    # ---- the deadline clock (3-DOF) --------------------------------------------
+    def _deadline_loop(self, book: "CommandBook[Ctrl]") -> None:
+        """The simulator flies on: each step sends its DATA, reads what the
+        box answered (placing each CTRL in simulated time by the link's
+        clock, clock.py), applies the commands due by the step's start and
+        steps. No PAUSE and no resend: a CTRL that does not come is lost and
+        the previous command is held."""
+        sim, rec, opt, stats = self.sim, self.rec, self.opt, self.stats
+        dt = float(sim.init.time_step)
+        paced = self._link_clock == "wall"
+        uses_sensors = getattr(self.link, "uses_sensors", True)
+        wall0, t_first = time.perf_counter(), None
+        up_delays: dict[float, float] = {}
+        while not sim.finished:
+            data = sim.data()
+            text = protocol.format_data(data)
+            t_text = text[6:text.index(",", 6)]
+            key = float(t_text)
+            if paced:
+                if t_first is None:
+                    t_first, wall0 = data.T, time.perf_counter()
+                self._pace(wall0 + (data.T - t_first))
+                stats.paced_steps += 1
+            if uses_sensors:
+                sample = sim.sensors()
+                self.link.set_sensors(sample)
+                rec.sensors(self._now(), sample)
+            up = self._send_deadline(text, t_text, key, data.T, book)
+            if up is not None:
+                up_delays[key] = up
+            if paced:
+                assert t_first is not None
+                self._collect_wall(book, wall0 + (data.T + dt - t_first), wall0, t_first)
+            else:
+                self._collect_virtual(book, key if up is not None else None, data.T, up_delays)
+            applied = book.take_effect(data.T)
+            for a in applied:
+                if not a.ctrl.is_unit:
+                    stats.not_unit += 1
+                sim.apply(a.ctrl)
+                stats.steps += 1
+                self._last_good_t = a.key
+                self._last_good_text = a.ctrl.tt_text
+            row = sim.state_row()
+            row.update(_current_columns(book))
+            row.update(book.columns(data.T, applied))
+            for k, v in self.link.last_exchange().actuators.items():
+                row["act_" + k] = v
+            rec.state(row)
+            if opt.progress is not None and book.counts.steps % opt.progress_every == 0:
+                opt.progress(data.T)
+            sim.step()
+        if opt.progress is not None:
+            opt.progress(self._last_good_t or 0.0)
+
+    def _send_deadline(self, text: str, t_text: str, key: float, t: float,
+                       book: "CommandBook[Ctrl]") -> float | None:
+        """Sends one DATA; returns the network's one-way delay for it (0
+        without netem in virtual mode), None when the network lost it."""
+        wire = text.encode("ascii") + self.opt.terminator
+        if len(wire) - len(self.opt.terminator) > protocol.BLOCK_MAX:
+            raise ProtocolError(f"DATA T={t_text}: {len(wire)} bytes, over the "
+                                f"{protocol.BLOCK_MAX}-byte block limit")
+        self._history.on_sent(key)
+        book.sent(key, t)
+        self.link.send(wire)
+        self.rec.sent_text(self._now(), text)
+        self.rec.flush()
+        self.stats.data_sent += 1
+        self._strays = _Strays()
+        if getattr(self.link, "virtual", False):
+            return getattr(self.link, "sent_delay", 0.0)
+        return 0.0
+
+    def _deadline_ctrl(self, block: bytes, book: "CommandBook[Ctrl]") -> Ctrl | None:
+        """The CTRL in block when it answers a DATA still open; strays are
+        counted and logged as in lockstep."""
+        self.stats.received += 1
+        ctrl = self._parse_reply(block)
+        if ctrl is None:
+            return None
+        key = _tt_key(ctrl.tt_text)
+        kind = book.classify(key)
+        if kind == "open":
+            self.rec.received(self._now(), block)
+            self._history.on_answer(key)
+            return ctrl
+        kind = "foreign" if kind == "foreign" else "duplicate"
+        setattr(self.stats, kind, getattr(self.stats, kind) + 1)
+        self._strays.kinds[kind] = self._strays.kinds.get(kind, 0) + 1
+        self._log_stray(block, f"discarded {kind} CTRL Tt={ctrl.tt_text}")
+        return None
+
+    def _arrive(self, book: "CommandBook[Ctrl]", ctrl: Ctrl, at_t: float) -> None:
+        key = _tt_key(ctrl.tt_text)
+        before = book.counts.late_dropped
+        arrival = book.arrived(key, at_t, ctrl)
+        latency = book.latencies_s[-1] if book.latencies_s else 0.0
+        self.stats.latencies_s.append(latency)
+        if arrival is None and book.counts.late_dropped > before:
+            self.rec.note(self._now(), f"late CTRL Tt={ctrl.tt_text} dropped: "
+                          f"{latency * 1e3:.3f} ms > deadline {book.deadline_s * 1e3:g} ms")
+
+    def _collect_virtual(self, book: "CommandBook[Ctrl]", key: float | None, t: float,
+                         up_delays: dict[float, float]) -> None:
+        """Emulated and ideal links: read what the box answers to this DATA
+        (waiting up to timeout_s of wall time for it when it went out), and
+        whatever else it sent; place each CTRL in simulated time."""
+        link, opt = self.link, self.opt
+        virtual = getattr(link, "virtual", False)
+        wait = opt.timeout_s if key is not None else 0.0
+        freq = _freq_hz(link)
+        for _ in range(STRAY_LOG_LIMIT * 8):
+            block = link.receive(wait)
+            if block is None:
+                break
+            ctrl = self._deadline_ctrl(block, book)
+            if ctrl is None:
+                continue
+            tt = _tt_key(ctrl.tt_text)
+            sent_t = book.sent_time(tt)
+            assert sent_t is not None
+            box = 0.0
+            if self._link_clock == "emulated":
+                box = emulated_latency_s(link.last_exchange().cycles, freq) or 0.0
+                at = sent_t + up_delays.pop(tt, 0.0) + box
+            else:           # ideal: computed at once, read in this step
+                at = max(t, sent_t + up_delays.pop(tt, 0.0))
+            if virtual:
+                at += getattr(link, "received_delay", 0.0)
+            self._arrive(book, ctrl, at)
+            if tt == key:
+                wait = 0.0
+        self._close_strays()
+        if key is not None and book.is_open(key):
+            self.stats.timeouts += 1
+
+    def _collect_wall(self, book: "CommandBook[Ctrl]", until_wall: float, wall0: float,
+                      t_first: float) -> None:
+        """A real board: read until the next step is due on the wall clock;
+        each CTRL arrives at the simulated time of its wall-clock arrival."""
+        for _ in range(STRAY_LOG_LIMIT * 8):
+            remaining = until_wall - time.perf_counter()
+            block = self.link.receive(max(0.0, remaining))
+            if block is None:
+                break
+            ctrl = self._deadline_ctrl(block, book)
+            if ctrl is not None:
+                self._arrive(book, ctrl, t_first + (time.perf_counter() - wall0))
+            if remaining <= 0:
+                break
+        self._close_strays()
+
     # ---- the physical loop (plant mode) -----------------------------------------
     def _plant_loop(self) -> None:
         """One exchange with the box per physics step (docs/physical-loop.md):
@@ -312,6 +481,9 @@ class Runner:
         predecessor is still unanswered sends nothing (data_skipped), and a
         box silent for timeout_s of its time is resent to, then given up."""
         sim, rec, opt, stats = self.sim, self.rec, self.opt, self.stats
+        if self._book is not None:
+            self._plant_deadline_loop(self._book)
+            return
         pending: _InFlight | None = None
         ctrl: Ctrl | None = None
         box_t = 0.0
@@ -346,6 +518,54 @@ class Runner:
                 row["act_" + k] = v
             rec.state(row)
             if opt.progress is not None and stats.steps and stats.steps % opt.progress_every == 0:
+                opt.progress(data.T)
+        if opt.progress is not None:
+            opt.progress(self._last_good_t or 0.0)
+
+    def _plant_deadline_loop(self, book: "CommandBook[Ctrl]") -> None:
+        """The physical loop under the deadline clock: every DATA goes out at
+        its time (none skipped, none resent), each CTRL arrives at the end of
+        the physics step whose blocks carried it (netem's delays, in virtual
+        mode, on the same clock), and applies then unless it is late and
+        late = "drop"; a lost one leaves the previous command held."""
+        sim, rec, opt, stats = self.sim, self.rec, self.opt, self.stats
+        box_t = 0.0
+        while not sim.finished:
+            data = sim.data()
+            text = protocol.format_data(data)
+            t_text = text[6:text.index(",", 6)]
+            self._send_deadline(text, t_text, float(t_text), data.T, book)
+            applied: list = []
+            while True:
+                readback = self.link.plant_step(sim.next_physics_dt, sim.sense())
+                stats.plant_steps += 1
+                box_t = readback.t_s
+                sim.actuate(readback)
+                for _ in range(STRAY_LOG_LIMIT * 8):
+                    block = self.link.receive(0.0)
+                    if block is None:
+                        break
+                    ctrl = self._deadline_ctrl(block, book)
+                    if ctrl is not None:
+                        self._arrive(book, ctrl, box_t)
+                for a in book.take_effect(box_t):
+                    if not a.ctrl.is_unit:
+                        stats.not_unit += 1
+                    sim.apply(a.ctrl)
+                    stats.steps += 1
+                    self._last_good_t = a.key
+                    self._last_good_text = a.ctrl.tt_text
+                    applied.append(a)
+                if sim.advance():
+                    break
+            self._close_strays()
+            row = sim.state_row()
+            row.update(_current_columns(book))
+            row.update(book.columns(float(row.get("t", data.T)), applied))
+            for k, v in self.link.last_exchange().actuators.items():
+                row["act_" + k] = v
+            rec.state(row)
+            if opt.progress is not None and book.counts.steps % opt.progress_every == 0:
                 opt.progress(data.T)
         if opt.progress is not None:
             opt.progress(self._last_good_t or 0.0)
@@ -592,6 +812,23 @@ class Runner:
                     return None
         self.rec.note(self._now(), "no DIAG answer")
         return None
+
+
+def _freq_hz(link: object) -> int:
+    """The MCU clock of a simavr link (inside a netem wrapper too)."""
+    inner = getattr(link, "inner", None)
+    if inner is not None and hasattr(link, "counters"):
+        return _freq_hz(inner)
+    return int(getattr(getattr(link, "config", None), "freq_hz", 16_000_000))
+
+
+def _current_columns(book: "CommandBook[Ctrl]") -> dict[str, float]:
+    """The command in effect, as _ctrl_columns; NaN before the first (the
+    columns are there from the first row, which fixes states.csv's)."""
+    if book.current is not None:
+        return _ctrl_columns(book.current.ctrl, book.current.latency_s)
+    return {k: math.nan for k in ("ctrl_St", "ctrl_Nt", "ctrl_Rt", "ctrl_Ut", "ctrl_Vt",
+                                  "ctrl_Wt", "unit_error", "latency_ms")}
 
 
 def _ctrl_columns(ctrl: Ctrl, latency_s: float) -> dict[str, float]:

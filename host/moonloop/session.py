@@ -104,7 +104,7 @@ def _run_part(p: SummaryParts) -> dict[str, Any]:
             "init": protocol.format_init(p.mission.init),
             "time_step_s": p.mission.init.time_step, "timeout_s": opt.timeout_s,
             "retries": opt.retries, "duration_s": p.config.duration_s,
-            "realtime": opt.realtime}
+            "realtime": opt.realtime, "clock": {"mode": opt.clock.mode}}
 
 
 def _flight_part(p: SummaryParts) -> dict[str, Any]:
@@ -157,9 +157,23 @@ def _states_part(p: SummaryParts) -> dict[str, Any]:
     return part
 
 
+def _clock_part(p: SummaryParts) -> dict[str, Any]:
+    """The clock (clock.py: counts, latency, worst held age in deadline
+    mode) and the real-time pacing: a run whose steps started late is
+    flagged, never silently stretched."""
+    assert p.result is not None
+    s = p.result.stats
+    paced = s.paced_steps or (s.steps if p.config.options.realtime else 0)
+    return {"clock": p.result.clock,
+            "pacing": {"paced": bool(paced), "steps": paced,
+                       "overruns": s.realtime_overruns,
+                       "overrun_fraction": s.realtime_overruns / paced if paced else 0.0,
+                       "flagged": s.realtime_overruns > 0}}
+
+
 # In order; a later part's keys replace an earlier's. A new model adds its
 # own part here (a function of SummaryParts returning a dict).
-END_PARTS = (_run_part, _flight_part, _run_end_part, _link_part, _states_part)
+END_PARTS = (_run_part, _flight_part, _run_end_part, _link_part, _states_part, _clock_part)
 
 
 def build_summary(parts: SummaryParts,
@@ -268,6 +282,7 @@ def short_report(summary: dict, run_dir: pathlib.Path) -> list[str]:
     if lat.get("median_ms") is not None:
         lines.append(f"  latency ms: min {lat['min_ms']:.3f}, median {lat['median_ms']:.3f}, "
                      f"p99 {lat['p99_ms']:.3f}, max {lat['max_ms']:.3f}")
+    lines += _clock_lines(summary)
     b = summary.get("blocks") or {}
     lines.append(f"  blocks: {b.get('ctrl_accepted', 0)} CTRL accepted, {b.get('dropped', 0)} "
                  f"dropped, {b.get('late', 0)} late, {b.get('duplicate', 0)} duplicate, "
@@ -277,6 +292,30 @@ def short_report(summary: dict, run_dir: pathlib.Path) -> list[str]:
         lines.append(f"  {summary.get('steps', 0)} steps in {summary['wall_time_s']:.2f} s "
                      f"wall ({summary['steps_per_s']:.0f} steps/s)")
     lines.append(f"  report: {run_dir}/")
+    return lines
+
+
+def _clock_lines(summary: dict) -> list[str]:
+    """The deadline clock's counts and the real-time overruns, when they apply."""
+    lines = []
+    clock = summary.get("clock") or {}
+    if clock.get("mode") == "deadline":
+        lat = clock.get("latency") or {}
+        median = _fmt(lat.get("median_ms"), ".3f")
+        lines.append(
+            f"  clock deadline ({clock.get('link_clock')}, deadline "
+            f"{_fmt(clock.get('deadline_ms'), 'g')} ms, late CTRLs {clock.get('late_policy')}): "
+            f"{clock.get('on_time', 0)} on time, {clock.get('late', 0)} late, "
+            f"{clock.get('lost', 0)} lost; {clock.get('held_steps', 0)} of "
+            f"{clock.get('steps', 0)} steps held, worst held age "
+            f"{_fmt(clock.get('worst_held_age_ms'), '.1f')} ms; median latency {median} ms")
+    pacing = summary.get("pacing") or {}
+    if pacing.get("paced"):
+        if pacing.get("flagged"):
+            lines.append(f"  REAL TIME NOT KEPT: {pacing.get('overruns')} of "
+                         f"{pacing.get('steps')} steps started late by more than half a step")
+        else:
+            lines.append(f"  real time kept: {pacing.get('steps')} steps, no overrun")
     return lines
 
 

@@ -20,6 +20,9 @@ makes it misbehave:
   diag        also answer DIAG, with the INITs seen so far in its inits field
   eatinit     as diag, but the first INIT is lost (a bootloader ate it)
   noinit      as diag, but no INIT is ever accepted
+  defer:N     answer each DATA only when the Nth DATA after it arrives (N
+              steps late on the simulator's clock: N x TimeStep)
+  every:N     answer only the 1st, (N+1)th, (2N+1)th... DATA, never the others
 Where: stdin/stdout (default), --tcp PORT (serve 127.0.0.1), --connect PORT
 (connect to 127.0.0.1), --tty PATH (open a terminal device).
 """
@@ -58,6 +61,7 @@ def serve(read, write, mode: str, terminator: bytes) -> int:
     seen = 0
     inits_seen = 0
     pending_late: bytes | None = None
+    deferred: list[bytes] = []
     count = int(mode.split(":")[1]) if ":" in mode else 0
     while True:
         chunk = read()
@@ -83,6 +87,8 @@ def serve(read, write, mode: str, terminator: bytes) -> int:
                 return 3
             if mode.startswith("drop:") and seen <= count:
                 continue
+            if mode.startswith("every:") and (seen - 1) % count:
+                continue
             if mode.startswith("slow:") and seen == 1:
                 time.sleep(count / 1000.0)
             answer = reply_for(block, mode if mode in ("zero", "tilt") else "vertical")
@@ -97,6 +103,11 @@ def serve(read, write, mode: str, terminator: bytes) -> int:
                 out += b"\x07\xffnoise!!" + b"CTRL,1,2,abc,1,0,0,1" + terminator
                 out += b"CTRL,987654.5,2,1,1,0,0,1" + terminator
                 out += b"DATA," + b"9" * 600 + terminator
+            if mode.startswith("defer:"):
+                deferred.append(answer)
+                if len(deferred) > count:
+                    write(deferred.pop(0) + terminator)
+                continue
             if mode == "late":
                 if pending_late is not None:
                     out += pending_late + terminator

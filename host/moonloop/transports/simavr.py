@@ -267,6 +267,7 @@ class SimavrLink:
     _clock: StepClock = field(default_factory=StepClock)
     _cycles_run: int = 0            # cycles asked for by plant steps so far
     _rx_last: int = 0               # plant mode: cycle the last fed byte became readable
+    _mcu_cycle: int = 0             # exchange mode: where the MCU stands (the last answer's cycle)
 
     def open(self) -> None:
         self._board = LockstepBoard(self.config)
@@ -288,6 +289,10 @@ class SimavrLink:
             max_cycles = board.cycles(timeout_s) + len(data) * 4000  # line time
             reply = board.xfer(data, max_cycles, replies=1)
             self._last = exchange_from_reply(reply, self.config.freq_hz)
+            # the MCU stands still between commands: the bytes began to be
+            # fed where the last answer left it (clock.emulated_latency_s)
+            self._last.cycles["xfer_start"] = self._mcu_cycle
+            self._mcu_cycle = int(reply.get("cycle", self._mcu_cycle))
             self._keep(bytes.fromhex(reply["out"]), self._last)
         if not self._received:
             return None
