@@ -146,6 +146,7 @@ class CommandBook(Generic[C]):
         self.current: Arrival[C] | None = None     # the command in effect
         self._newest_key = -math.inf               # the newest DATA answered so far
         self.worst_held_age_s = 0.0
+        self._last_t = -math.inf                   # the last step's time
 
     # ---- events ------------------------------------------------------------
     def sent(self, key: float, t_s: float) -> None:
@@ -216,6 +217,7 @@ class CommandBook(Generic[C]):
         and whether it was late, or held (no fresh command took effect)."""
         c = self.counts
         c.steps += 1
+        self._last_t = max(self._last_t, t_s)
         held = not applied
         late = bool(applied) and applied[-1].late
         c.held_steps += held
@@ -228,9 +230,17 @@ class CommandBook(Generic[C]):
                 "cmd_late": float(late), "cmd_held": float(held)}
 
     @property
+    def in_flight(self) -> int:
+        """Unanswered DATA blocks sent so recently (within the longest latency
+        seen, or the deadline) that their answer could still have been on
+        its way when the run ended."""
+        window = max([self.deadline_s, *self.latencies_s])
+        return sum(1 for t in self._sent.values() if t > self._last_t - window - TIME_EPS_S)
+
+    @property
     def lost(self) -> int:
-        """DATA blocks never answered (so far)."""
-        return len(self._sent)
+        """DATA blocks never answered, those still in flight at the end apart."""
+        return len(self._sent) - self.in_flight
 
     def summary(self, link_clock_kind: str) -> dict[str, Any]:
         from .runner import latency_summary
@@ -240,6 +250,7 @@ class CommandBook(Generic[C]):
                 "data_sent": c.data_sent, "ctrl_arrived": c.arrived, "on_time": c.on_time,
                 "late": c.late_applied + c.late_dropped, "late_applied": c.late_applied,
                 "late_dropped": c.late_dropped, "lost": self.lost,
+                "in_flight_at_end": self.in_flight,
                 "superseded": c.superseded, "duplicate": c.duplicate, "foreign": c.foreign,
                 "steps": c.steps, "held_steps": c.held_steps, "late_steps": c.late_steps,
                 "latency": latency_summary(self.latencies_s),

@@ -219,6 +219,12 @@ class Runner:
         diag = None
         self._t0 = time.perf_counter()
         try:
+            if self.opt.clock.deadline:
+                self._book = CommandBook(self.opt.clock, self.sim.init.time_step)
+                # netem's delays in simulated time from the first block (INIT)
+                set_virtual = getattr(self.link, "set_virtual", None)
+                if self._link_clock != "wall" and callable(set_virtual):
+                    set_virtual(True)
             self.link.open()
             self._t0 = time.perf_counter()
             if self.opt.send_init:
@@ -260,11 +266,6 @@ class Runner:
                          self._last_good_t, diag, clock)
 
     def _loop(self) -> None:
-        if self.opt.clock.deadline:
-            self._book = CommandBook(self.opt.clock, self.sim.init.time_step)
-            set_virtual = getattr(self.link, "set_virtual", None)
-            if self._link_clock != "wall" and callable(set_virtual):
-                set_virtual(True)
         if supports_plant(self.link) and hasattr(self.sim, "advance"):
             self._plant_loop()
         elif self._book is not None:

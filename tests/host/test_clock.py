@@ -106,7 +106,8 @@ def test_a_box_n_steps_late_makes_the_command_n_steps_old(tmp_path, n):
         assert float(row["ctrl_Ut"]) == pytest.approx(sim.applied[k - n].Ut)
     clock = result.clock
     assert clock["late"] == (12 - n if n > 1 else 0)
-    assert clock["lost"] == n               # the last n were never answered
+    # the last n were never answered: still on their way at the end
+    assert clock["lost"] == 0 and clock["in_flight_at_end"] == n
     assert clock["latency"]["median_ms"] == pytest.approx(n * DT * 1e3)
 
 
@@ -127,7 +128,7 @@ def test_a_box_answering_every_other_block_holds_on_the_others(tmp_path):
     assert held == [0.0, 1.0] * 5
     ages = [r["cmd_age_ms"] for r in rows]
     assert ages == pytest.approx([0.0, DT * 1e3] * 5, abs=1e-6)
-    assert result.clock["held_steps"] == 5 and result.clock["lost"] == 5
+    assert result.clock["held_steps"] == 5 and result.clock["lost"] + result.clock["in_flight_at_end"] == 5
     assert result.clock["worst_held_age_ms"] == pytest.approx(DT * 1e3)
     assert len(sim.applied) == 5
 
@@ -155,7 +156,7 @@ def test_netem_loss_holds_and_is_counted(tmp_path):
     result, rows = fly(tmp_path, sim, link)
     lost = link.counters.lost_up + link.counters.lost_down
     assert lost > 0
-    assert result.clock["lost"] == lost
+    assert result.clock["lost"] + result.clock["in_flight_at_end"] == lost
     assert result.clock["held_steps"] == lost      # no delay: each loss holds one step
     assert sum(r["cmd_held"] for r in rows) == lost
 
