@@ -205,6 +205,7 @@ class Runner:
         self._last_good_text = "none"
         self._strays = _Strays()
         self._book: CommandBook[Ctrl] | None = None
+        self._arrival_exchange: Any = None     # the link's stamps of the last CTRL read
         self._link_clock = link_clock(link)
 
     def _now(self) -> float:
@@ -364,7 +365,10 @@ class Runner:
             row = sim.state_row()
             row.update(_current_columns(book))
             row.update(book.columns(data.T, applied))
-            for k, v in self.link.last_exchange().actuators.items():
+            exchange = self._arrival_exchange or self.link.last_exchange()
+            for k, v in exchange.cycles.items():
+                row["cycles_" + k] = v
+            for k, v in exchange.actuators.items():
                 row["act_" + k] = v
             rec.state(row)
             if opt.progress is not None and book.counts.steps % opt.progress_every == 0:
@@ -430,6 +434,7 @@ class Runner:
         virtual = getattr(link, "virtual", False)
         wait = opt.timeout_s if key is not None else 0.0
         freq = _freq_hz(link)
+        self._arrival_exchange = None
         for _ in range(STRAY_LOG_LIMIT * 8):
             block = link.receive(wait)
             if block is None:
@@ -441,8 +446,9 @@ class Runner:
             sent_t = book.sent_time(tt)
             assert sent_t is not None
             box = 0.0
+            self._arrival_exchange = link.last_exchange()
             if self._link_clock == "emulated":
-                box = emulated_latency_s(link.last_exchange().cycles, freq) or 0.0
+                box = emulated_latency_s(self._arrival_exchange.cycles, freq) or 0.0
                 at = sent_t + up_delays.pop(tt, 0.0) + box
             else:           # ideal: computed at once, read in this step
                 at = max(t, sent_t + up_delays.pop(tt, 0.0))
