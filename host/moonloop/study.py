@@ -90,6 +90,9 @@ def case_row(summary: dict[str, Any], delay_s: float, loss: float, jitter_s: flo
                     "apogee_km": apogee / 1e3 if apogee is not None else None,
                     "perigee_km": perigee / 1e3 if perigee is not None else None,
                     "max_altitude_km": (summary.get("max_altitude_m") or 0.0) / 1e3})
+        attitude = summary.get("attitude_error_deg")
+        if isinstance(attitude, dict):       # the 6-DOF vehicle: its attitude truth
+            row["attitude_error_rms_deg"] = attitude.get("rms")
     clock = summary.get("clock") or {}
     row.update({"on_time": clock.get("on_time"), "late": clock.get("late"),
                 "lost": clock.get("lost"), "held_steps": clock.get("held_steps"),
@@ -136,8 +139,10 @@ def _cell(value: Any) -> str:
 
 def to_markdown(rows: list[dict[str, Any]], fails: list[dict[str, Any]], kind: str,
                 title: str) -> str:
-    cols = ["delay_ms", "loss", "jitter_ms",
-            *(BENCH_COLUMNS if kind == "bench" else ASCENT_COLUMNS), *CLOCK_COLUMNS, "wall_s"]
+    metrics = list(BENCH_COLUMNS if kind == "bench" else ASCENT_COLUMNS)
+    if any("attitude_error_rms_deg" in r for r in rows):
+        metrics.append("attitude_error_rms_deg")
+    cols = ["delay_ms", "loss", "jitter_ms", *metrics, *CLOCK_COLUMNS, "wall_s"]
     lines = [f"### {title}", "", "| " + " | ".join(cols) + " |",
              "|" + "---|" * len(cols)]
     for r in rows:

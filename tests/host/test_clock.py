@@ -182,3 +182,48 @@ def test_mission_clock_table(tmp_path):
     path.write_text(text + '\n[clock]\nmode = "wall"\n')
     with pytest.raises(MissionError, match="clock.mode must be lockstep or deadline"):
         load_mission(path)
+
+
+# ---- a real board: the wall clock ----------------------------------------------------
+def _session(tmp_path, sim, link, options):
+    from types import SimpleNamespace
+
+    from moonloop.session import SessionConfig, run_session, short_report
+    mission = SimpleNamespace(name="clock-test", init=sim.init, source="")
+    result = run_session(mission, sim, link, SessionConfig(
+        out_dir=tmp_path, run_id="r", plots=False, options=options))
+    return result.summary, short_report(result.summary, result.run_dir)
+
+
+def test_realtime_overruns_are_flagged(tmp_path):
+    """A box that stalls 400 ms on the first DATA: the steps after it start
+    late on the wall clock (by more than half a step), and the run says so."""
+    sim = ClockSim(12, DT)
+    summary, lines = _session(tmp_path, sim, SilLink(FAKE + ["--mode", "slow:400"]),
+                              RunOptions(check_init=False, realtime=True, diag=False))
+    pacing = summary["pacing"]
+    assert pacing["paced"] and pacing["flagged"]
+    assert pacing["overruns"] >= 3           # 400 ms behind, 50 ms steps: 7 late before catching up
+    assert any(line.startswith("  REAL TIME NOT KEPT") for line in lines)
+
+
+def test_deadline_over_tcp_runs_on_the_wall_clock(tmp_path):
+    from test_transports import _serve_fake
+
+    from moonloop.transports.tcp import TcpLink
+    proc, port = _serve_fake(tmp_path)
+    try:
+        sim = ClockSim(10, DT)
+        summary, lines = _session(tmp_path, sim, TcpLink("127.0.0.1", port, 5.0),
+                                  RunOptions(check_init=False, diag=False, clock=DEADLINE))
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    clock = summary["clock"]
+    assert clock["link_clock"] == "wall" and summary["pacing"]["paced"]
+    assert summary["pacing"]["steps"] == 10
+    assert (clock["ctrl_arrived"] + clock["lost"] + clock["in_flight_at_end"]
+            == clock["data_sent"] == 10)
+    assert clock["on_time"] + clock["late_applied"] <= clock["ctrl_arrived"]
+    assert clock["latency"]["min_ms"] >= 0.0
+    assert any(line.startswith("  clock deadline (wall") for line in lines)
