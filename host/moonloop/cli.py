@@ -487,7 +487,7 @@ def _cmd_study_link(args: argparse.Namespace) -> int:
     if any(p >= 1.0 for p in losses):
         raise UserError(f"--loss {args.loss}: each probability must be < 1")
     try:
-        clock = ClockSettings("deadline", args.deadline / 1e3 if args.deadline else None,
+        clock = ClockSettings("deadline", args.deadline / 1e3 if args.deadline is not None else None,
                               args.late)
     except ClockError as e:
         raise UserError(str(e)) from None

@@ -227,3 +227,24 @@ def test_deadline_over_tcp_runs_on_the_wall_clock(tmp_path):
     assert clock["on_time"] + clock["late_applied"] <= clock["ctrl_arrived"]
     assert clock["latency"]["min_ms"] >= 0.0
     assert any(line.startswith("  clock deadline (wall") for line in lines)
+
+
+# ---- the command line ------------------------------------------------------------------
+MISSION = str(pathlib.Path(__file__).resolve().parents[2] / "missions" / "wikilauncher.toml")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", MISSION, "--link", "sil", "--clock", "deadline", "--deadline", "0"],
+     "deadline 0.0 s: expected a positive time"),
+    (["study", "link", MISSION, "--link", "tcp:127.0.0.1:1"], "the study flies sil or simavr"),
+    (["study", "link", MISSION, "--delay", "10,x"], "--delay '10,x': expected numbers"),
+    (["study", "link", MISSION, "--delay", "-5"], "expected numbers >= 0"),
+    (["study", "link", MISSION, "--loss", "0,1"], "each probability must be < 1"),
+    (["study", "link", MISSION, "--deadline", "0"], "deadline 0.0 s"),
+])
+def test_bad_clock_and_study_options_are_named(capsys, tmp_path, argv, message):
+    from moonloop.cli import EXIT_BAD_INPUT, main
+    assert main(argv + ["--out", str(tmp_path)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not list(tmp_path.iterdir())        # nothing was flown
