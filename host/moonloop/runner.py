@@ -328,7 +328,8 @@ class Runner:
         the previous command is held."""
         sim, rec, opt, stats = self.sim, self.rec, self.opt, self.stats
         dt = float(sim.init.time_step)
-        paced = self._link_clock == "wall"
+        wall = self._link_clock == "wall"
+        paced = wall or opt.realtime          # a real board is always paced
         uses_sensors = getattr(self.link, "uses_sensors", True)
         wall0, t_first = time.perf_counter(), None
         up_delays: dict[float, float] = {}
@@ -349,7 +350,7 @@ class Runner:
             up = self._send_deadline(text, t_text, key, data.T, book)
             if up is not None:
                 up_delays[key] = up
-            if paced:
+            if wall:
                 assert t_first is not None
                 self._collect_wall(book, wall0 + (data.T + dt - t_first), wall0, t_first)
             else:
@@ -458,8 +459,8 @@ class Runner:
             if tt == key:
                 wait = 0.0
         self._close_strays()
-        if key is not None and book.is_open(key):
-            self.stats.timeouts += 1
+        if key is not None and book.is_open(key) and not virtual:
+            self.stats.timeouts += 1      # a wait that ran out (netem's losses are counted there)
 
     def _collect_wall(self, book: "CommandBook[Ctrl]", until_wall: float, wall0: float,
                       t_first: float) -> None:
