@@ -64,7 +64,7 @@ class StudyResult:
 
 
 BENCH_COLUMNS = ("overshoot_deg", "settling_time_s", "steady_state_error_deg")
-ASCENT_COLUMNS = ("outcome", "apogee_km", "perigee_km", "max_altitude_km")
+ASCENT_COLUMNS = ("outcome", "apogee_km", "perigee_km", "orbit_apogee_km", "max_altitude_km")
 CLOCK_COLUMNS = ("on_time", "late", "lost", "held_steps", "steps", "median_latency_ms",
                  "worst_held_age_ms")
 
@@ -86,9 +86,11 @@ def case_row(summary: dict[str, Any], delay_s: float, loss: float, jitter_s: flo
         orbit = summary.get("orbit") or {}
         apogee = summary.get("apogee_m")
         perigee = orbit.get("perigee_altitude_m")
+        orbit_apogee = orbit.get("apogee_altitude_m")
         row.update({"outcome": summary.get("outcome"),
                     "apogee_km": apogee / 1e3 if apogee is not None else None,
                     "perigee_km": perigee / 1e3 if perigee is not None else None,
+                    "orbit_apogee_km": orbit_apogee / 1e3 if orbit_apogee is not None else None,
                     "max_altitude_km": (summary.get("max_altitude_m") or 0.0) / 1e3})
         attitude = summary.get("attitude_error_deg")
         if isinstance(attitude, dict):       # the 6-DOF vehicle: its attitude truth
