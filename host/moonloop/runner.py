@@ -428,9 +428,10 @@ class Runner:
 
     def _collect_virtual(self, book: "CommandBook[Ctrl]", key: float | None, t: float,
                          up_delays: dict[float, float]) -> None:
-        """Emulated and ideal links: read what the box answers to this DATA
-        (waiting up to timeout_s of wall time for it when it went out), and
-        whatever else it sent; place each CTRL in simulated time."""
+        """Emulated and ideal links: wait (up to timeout_s of wall time, when
+        the DATA went out) for the box's answer, a CTRL for any open DATA,
+        then take whatever else is already there; place each CTRL in
+        simulated time."""
         link, opt = self.link, self.opt
         virtual = getattr(link, "virtual", False)
         wait = opt.timeout_s if key is not None else 0.0
@@ -456,8 +457,7 @@ class Runner:
             if virtual:
                 at += getattr(link, "received_delay", 0.0)
             self._arrive(book, ctrl, at)
-            if tt == key:
-                wait = 0.0
+            wait = 0.0          # the box has answered: take what else is there, no more
         self._close_strays()
         if key is not None and book.is_open(key) and not virtual:
             self.stats.timeouts += 1      # a wait that ran out (netem's losses are counted there)

@@ -27,7 +27,9 @@ DEADLINE = ClockSettings("deadline")
 
 def fly(tmp_path, sim, link, **options):
     recorder = RunRecorder(tmp_path, {"run": "test"}, b"\x00")
-    opts = {"check_init": False, "clock": DEADLINE, "timeout_s": 0.5, **options}
+    # A box that skips a DATA costs one wait of timeout_s (wall): long enough
+    # for a loaded machine to start the fake box and answer the first DATA.
+    opts = {"check_init": False, "clock": DEADLINE, "timeout_s": 2.0, **options}
     result = Runner(sim, link, recorder, RunOptions(**opts)).run()
     recorder.close()
     table = read_states(tmp_path / "states.csv")
@@ -121,16 +123,17 @@ def test_dropping_late_commands_holds_the_initial_one(tmp_path):
 
 
 def test_a_box_answering_every_other_block_holds_on_the_others(tmp_path):
-    sim = ClockSim(10, DT)
-    result, rows = fly(tmp_path, sim, SilLink(FAKE + ["--mode", "every:2"]), timeout_s=0.3)
+    sim = ClockSim(6, DT)
+    result, rows = fly(tmp_path, sim, SilLink(FAKE + ["--mode", "every:2"]))
     assert result.aborted is None
     held = [r["cmd_held"] for r in rows]
-    assert held == [0.0, 1.0] * 5
+    assert held == [0.0, 1.0] * 3
     ages = [r["cmd_age_ms"] for r in rows]
-    assert ages == pytest.approx([0.0, DT * 1e3] * 5, abs=1e-6)
-    assert result.clock["held_steps"] == 5 and result.clock["lost"] + result.clock["in_flight_at_end"] == 5
+    assert ages == pytest.approx([0.0, DT * 1e3] * 3, abs=1e-6)
+    assert result.clock["held_steps"] == 3
+    assert result.clock["lost"] + result.clock["in_flight_at_end"] == 3
     assert result.clock["worst_held_age_ms"] == pytest.approx(DT * 1e3)
-    assert len(sim.applied) == 5
+    assert len(sim.applied) == 3
 
 
 def test_netem_delay_in_simulated_time(tmp_path):
