@@ -101,6 +101,31 @@ def _six_dof(args: argparse.Namespace, mission: Any) -> bool:
     return has_rigid and model != "3dof"
 
 
+def _satellite(args: argparse.Namespace, mission: Any) -> bool:
+    """Fly the satellite in orbit? The mission's [satellite] table says so."""
+    model = getattr(args, "model", "auto")
+    has = getattr(mission, "satellite", None) is not None
+    if model == "satellite" and not has:
+        raise UserError("--model satellite: the mission has no [satellite] table "
+                        "(see docs/satellite.md)")
+    if getattr(args, "from_run", None) and not (has and model in ("auto", "satellite")):
+        raise UserError("--from: only a satellite mission (a [satellite] table) starts "
+                        "from a launch run")
+    return has and model in ("auto", "satellite")
+
+
+def _build_satellite(mission: Any, args: argparse.Namespace) -> tuple[Any, Any]:
+    """(mission, plant): from the mission's elements, or --from a launch run."""
+    from .sim.satellite import SatellitePlant, StartError, start_from_run
+    start = None
+    try:
+        if args.from_run:
+            mission, start = start_from_run(pathlib.Path(args.from_run), mission)
+        return mission, SatellitePlant(mission, end_time=args.duration, start=start)
+    except (StartError, ValueError) as e:
+        raise UserError(f"mission: {e}") from None
+
+
 def _build_simulator(mission: Any, six_dof: bool, end_time: float | None) -> Any:
     try:
         if six_dof:
@@ -112,7 +137,8 @@ def _build_simulator(mission: Any, six_dof: bool, end_time: float | None) -> Any
         raise UserError(f"mission: {e}") from None
 
 
-def _link_options(args: argparse.Namespace, quiet: bool, six_dof: bool = False) -> Any:
+def _link_options(args: argparse.Namespace, quiet: bool, six_dof: bool = False,
+                  app: str | None = None) -> Any:
     from .transports import LinkOptions, NetemConfig
     try:
         net = NetemConfig(args.net_delay / 1e3, args.net_jitter / 1e3,
@@ -140,13 +166,19 @@ def _link_options(args: argparse.Namespace, quiet: bool, six_dof: bool = False) 
                        on_listening=announce, net=net, plant=six_dof,
                        # the 6-DOF vehicle flies the vector-control firmware
                        # unless the link names an application (sil:guidance)
-                       app="launcher" if six_dof and args.link in ("sil", "simavr") else None)
+                       app=app if app is not None else (
+                           "launcher" if six_dof and args.link in ("sil", "simavr") else None))
 
 
-def _make_link(args: argparse.Namespace, quiet: bool, six_dof: bool = False) -> Any:
+def _make_link(args: argparse.Namespace, quiet: bool, six_dof: bool = False,
+               satellite: bool = False) -> Any:
     from .transports import LinkSpecError, make_link
+    # the satellite flies the satellite firmware unless the link names one
+    # (sil:satellite) or --blackbox gives the program
+    app = ("satellite" if satellite and args.link in ("sil", "simavr") and not args.blackbox
+           else None)
     try:
-        return make_link(args.link, _link_options(args, quiet, six_dof))
+        return make_link(args.link, _link_options(args, quiet, six_dof or satellite, app))
     except LinkSpecError as e:
         raise UserError(str(e)) from None
 
@@ -200,11 +232,16 @@ def _add_run(sub: Any) -> None:
     r = p.add_argument_group("run")
     r.add_argument("--duration", type=float, metavar="S", default=None,
                    help="end the run after S simulated seconds")
-    r.add_argument("--model", choices=("auto", "3dof", "6dof"), default="auto",
+    r.add_argument("--model", choices=("auto", "3dof", "6dof", "satellite"), default="auto",
                    help="the vehicle model: 6dof, the rigid body flown by the box's own "
                         "valves (a mission with a [rigid] table, the launcher firmware on "
                         "sil/simavr); 3dof, the point mass that points where CTRL says; "
-                        "auto (default): 6dof when the mission has [rigid]")
+                        "satellite, the satellite in orbit on its coils (a [satellite] "
+                        "table, the satellite firmware); auto (default): satellite when "
+                        "the mission has [satellite], else 6dof when it has [rigid]")
+    r.add_argument("--from", dest="from_run", metavar="RUN", default=None,
+                   help="a satellite mission: start from the final state of the launch "
+                        "run out/RUN (its folder)")
     r.add_argument("--out", metavar="DIR", default="out",
                    help="folder for the run's folder (default out)")
     r.add_argument("--run-id", metavar="ID", default=None,
@@ -229,7 +266,8 @@ def _add_run(sub: Any) -> None:
 
 def _outcomes() -> tuple[str, ...]:
     # simulator.OUTCOMES, without importing numpy for --help
-    return ("orbit", "landed", "crashed", "duration", "time-limit", "no-liftoff")
+    return ("orbit", "landed", "crashed", "duration", "time-limit", "no-liftoff",
+            "orbits", "reentry")
 
 
 def _load_mission(args: argparse.Namespace) -> Any:
@@ -281,8 +319,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise UserError(f"--retries must be >= 0, got {args.retries}")
     mission = _load_mission(args)
     _serial_port(args.link)
-    six_dof = _six_dof(args, mission)
-    link = _make_link(args, args.quiet, six_dof)
+    satellite = _satellite(args, mission)
+    six_dof = not satellite and _six_dof(args, mission)
+    if satellite:
+        mission, sim = _build_satellite(mission, args)
+    link = _make_link(args, args.quiet, six_dof, satellite)
     kind = args.link.split(":")[0]
     _stages_the_box_takes(mission, kind)
     # DIAG at the end tells whether the box still held INIT; a box that does
@@ -293,7 +334,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         retries=args.retries if args.retries is not None else mission.retries,
         terminator=TERMINATORS[args.terminator or "nul"], realtime=args.realtime,
         diag=diag, check_init=args.init_check)
-    sim = _build_simulator(mission, six_dof, args.duration)
+    if not satellite:
+        sim = _build_simulator(mission, six_dof, args.duration)
     config = SessionConfig(out_dir=pathlib.Path(args.out), run_id=args.run_id,
                            duration_s=args.duration, plots=not args.no_plots,
                            options=options,

@@ -65,6 +65,7 @@ class Mission:
     retries: int = 3                     # resends of the same DATA before giving up
     source: str = ""
     rigid: Any = None                    # sim.config.RigidSettings: the [rigid] table, if any
+    satellite: Any = None                # sim.satconfig.SatelliteSettings: [satellite], if any
 
     def __post_init__(self) -> None:
         if self.vehicle is None:
@@ -216,9 +217,9 @@ def _mission_from_toml(text: str, origin: str) -> Mission:
     r = _Reader(text, origin)
     top = {k: v for k, v in doc.items() if k in _TOP}
     for key, value in doc.items():
-        if key in _TOP or key in _TABLES or key in ("stage", "rigid"):
+        if key in _TOP or key in _TABLES or key in ("stage", "rigid", "satellite"):
             continue
-        raise r.error(f"unknown key {key!r} (known: {', '.join([*_TOP, *_TABLES, 'stage', 'rigid'])})",
+        raise r.error(f"unknown key {key!r} (known: {', '.join([*_TOP, *_TABLES, 'stage', 'rigid', 'satellite'])})",
                       None, None, key)
     settings = r.table(top, None, None, _TOP)
     if "init" not in settings:
@@ -250,6 +251,7 @@ def _mission_from_toml(text: str, origin: str) -> Mission:
         gm=models.get("gm_m3_s2", C.EARTH_GM),
         held_on_pad=start.get("held_on_pad", True), source=origin,
         rigid=_rigid_settings(text, origin, vehicle),
+        satellite=_satellite_settings(text, origin),
         **{k: v for k, v in end.items()}, **{k: v for k, v in link.items()})
     return _checked(mission, origin)
 
@@ -259,6 +261,15 @@ def _rigid_settings(text: str, origin: str, vehicle: Vehicle) -> Any:
     from .sim.config import parse_rigid
     try:
         return parse_rigid(TomlDocument.parse(text, origin), vehicle)
+    except TomlInputError as exc:
+        raise MissionError(str(exc)) from None
+
+
+def _satellite_settings(text: str, origin: str) -> Any:
+    """The [satellite] table (the satellite in orbit), None without one."""
+    from .sim.satconfig import parse_satellite
+    try:
+        return parse_satellite(TomlDocument.parse(text, origin), origin)
     except TomlInputError as exc:
         raise MissionError(str(exc)) from None
 
