@@ -273,6 +273,7 @@ class SatellitePlant:
         rates = self._gyro.read(self._t, y[state.W])
         field = None
         if self._mag is not None:
+            self._env_now()
             b_body = self._field_body(self._t, y)
             field = tuple(float(b) for b in self._mag.read(self._t, b_body))
         return SensorSample(tuple(float(v) for v in rates), (0.0, 0.0, 0.0),
@@ -347,6 +348,11 @@ class SatellitePlant:
     def _field_body(self, t: float, y: np.ndarray) -> np.ndarray:
         return quaternion.to_matrix(y[state.Q]).T @ self.env.field(t)
 
+    def _env_now(self) -> None:
+        """The track environment ready for the coming physics step."""
+        y = self._y
+        self.env.prepare(self._t, self._h, y[state.R], y[state.V])
+
     def _derivative(self, t: float, y: np.ndarray) -> np.ndarray:
         r, v = y[state.R], y[state.V]
         rotation = quaternion.to_matrix(y[state.Q])
@@ -408,6 +414,7 @@ class SatellitePlant:
 
     def field_body(self) -> np.ndarray:
         """The true field in body axes now (tesla)."""
+        self._env_now()
         return self._field_body(self._t, self._y)
 
     def elements(self) -> orbit.Elements:
@@ -431,7 +438,8 @@ class SatellitePlant:
         lat, lon = frames.latitude_longitude(self._orient, r_vec, self._t)
         el = self.elements()
         qv, w = y[state.Q], y[state.W]
-        b = self._field_body(self._t, y) if self.env._w is not None else np.full(3, math.nan)
+        self._env_now()
+        b = self._field_body(self._t, y)
         est = self._estimate if self._estimate is not None else np.full(3, math.nan)
         cam = quaternion.to_matrix(qv)[:, 1]
         row = {"t": self._t, "x": r_vec[0], "y": r_vec[1], "z": r_vec[2],
@@ -446,8 +454,7 @@ class SatellitePlant:
                "Ut": est[0], "Vt": est[1], "Wt": est[2],
                "estimate_error_deg": (_angle_deg(est, cam) if np.all(np.isfinite(est))
                                       else math.nan),
-               "orbits": self.orbits_flown, "density": self.env.density(self._t)
-               if self.env._w is not None else math.nan}
+               "orbits": self.orbits_flown, "density": self.env.density(self._t)}
         return {k: float(v) for k, v in row.items()}
 
     def pointing_stats(self) -> dict[str, float] | None:
