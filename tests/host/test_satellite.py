@@ -167,14 +167,14 @@ def test_cross_product_law_decays_as_the_closed_form_exponential(mission):
     turning about Y keeps it across): the law's torque is -k w, so
     w(t) = w0 exp(-k t / Iyy), on the WikiSat's own inertia, coils X and Z only."""
     inertia = mission.satellite.inertia
-    law = CrossProductLaw(gain=2e-7)           # small enough never to saturate
+    law = CrossProductLaw(gain=4e-7)           # small enough never to saturate (tau 44 s)
     b_inertial = np.array([3e-5, 0.0, 0.0])
     w0 = math.radians(10.0)
     y = state.make(np.zeros(3), np.zeros(3), [1.0, 0.0, 0.0, 0.0], [0.0, w0, 0.0], [])
-    h, t = 0.01, 0.0
+    h, t = 0.05, 0.0
     peak_duty = 0.0
 
-    for _ in range(int(300.0 / h)):
+    for _ in range(int(150.0 / h)):
         rot = quaternion.to_matrix(y[state.Q])
         b_body = rot.T @ b_inertial
         duty = law.duty(y[state.W], b_body)
@@ -189,7 +189,7 @@ def test_cross_product_law_decays_as_the_closed_form_exponential(mission):
         t += h
     expected = exponential_rate(w0, law.gain, inertia[1, 1], t)
     assert peak_duty < 1.0
-    # the law sampled every 10 ms (zero-order hold): k h / I = 1e-4 of the rate
+    # the law sampled every 50 ms (zero-order hold): k h / I ~ 1e-3 of the rate
     assert y[state.W][1] == pytest.approx(expected, rel=2e-3)
     assert abs(y[state.W][0]) < 1e-9 and abs(y[state.W][2]) < 1e-9
     assert expected < 0.1 * w0                 # three time constants and more
