@@ -428,6 +428,9 @@ def plot_run(run_dir: pathlib.Path) -> list[pathlib.Path]:
     if t is None or len(t) < 2:
         return []
     summary = _read_summary(run_dir)
+    if summary.get("model") == "satellite":          # its own plots (satreport.py)
+        from .satreport import plot
+        return plot(run_dir, cols, t, summary)
     written = [_flight_png(run_dir, cols, t, summary)]
     track = _ground_track_png(run_dir, cols, t, summary)
     if track is not None:

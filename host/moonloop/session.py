@@ -243,6 +243,17 @@ def short_report(summary: dict, run_dir: pathlib.Path) -> list[str]:
     if not (summary.get("blocks") or {}).get("ctrl_accepted", 1):
         lines.append(f"  report: {run_dir}/")       # nothing was flown
         return lines
+    if summary.get("model") == "satellite":          # its own lines (satreport.py)
+        from .satreport import short_lines
+        lines.extend(short_lines(summary))
+    else:
+        _launch_lines(summary, lines)
+    _link_lines(summary, lines)
+    lines.append(f"  report: {run_dir}/")
+    return lines
+
+
+def _launch_lines(summary: dict, lines: list[str]) -> None:
     apogee = summary.get("apogee_m")
     lines.append(f"  apogee {_fmt(apogee and apogee / 1e3, '.2f')} km, max altitude "
                  f"{_fmt(_km(summary.get('max_altitude_m')), '.2f')} km, "
@@ -264,6 +275,9 @@ def short_report(summary: dict, run_dir: pathlib.Path) -> list[str]:
     if isinstance(verdict, dict):
         lines.append(f"  N-Prize: {'yes' if verdict.get('ok') else 'no'}"
                      + (f" ({verdict.get('reason')})" if verdict.get("reason") else ""))
+
+
+def _link_lines(summary: dict, lines: list[str]) -> None:
     lat = summary.get("latency") or {}
     if lat.get("median_ms") is not None:
         lines.append(f"  latency ms: min {lat['min_ms']:.3f}, median {lat['median_ms']:.3f}, "
@@ -276,8 +290,6 @@ def short_report(summary: dict, run_dir: pathlib.Path) -> list[str]:
     if summary.get("steps_per_s"):
         lines.append(f"  {summary.get('steps', 0)} steps in {summary['wall_time_s']:.2f} s "
                      f"wall ({summary['steps_per_s']:.0f} steps/s)")
-    lines.append(f"  report: {run_dir}/")
-    return lines
 
 
 def _one_line(text: Any) -> str:

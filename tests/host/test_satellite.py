@@ -347,3 +347,20 @@ def test_summary_carries_the_satellite_results(mission):
     assert s["n_prize"]["ok"] is False and "orbits flown" in s["n_prize"]["reason"]
     assert s["min_perigee_km"] == pytest.approx(249.18, abs=1.5)
     assert s["lifetime_days"] > 1.0
+
+
+def test_the_on_board_dipole_model_is_igrf_degree_1():
+    """The tilted dipole an on-board model computes, against ppigrf cut to
+    degree 1 (its own evaluation of the same coefficients)."""
+    import ppigrf
+    when = dt.datetime(2007, 6, 26, 12, 15)
+    g = geomag.dipole_coefficients(when)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        p = rng.normal(size=3)
+        p *= rng.uniform(6.6e6, 7.2e6) / np.linalg.norm(p)
+        mine = _local_components(geomag.dipole_field_fixed(p, g), p)
+        r = np.linalg.norm(p)
+        br, bt, bp = ppigrf.igrf_gc(r / 1e3, math.degrees(math.acos(p[2] / r)),
+                                    math.degrees(math.atan2(p[1], p[0])), when, max_degree=1)
+        np.testing.assert_allclose(mine, [float(br[0]), float(bt[0]), float(bp[0])], atol=1e-6)

@@ -112,3 +112,28 @@ def dipole_moment_direction(when: dt.datetime) -> np.ndarray:
     h = h.reindex(index).groupby(index).first().interpolate(method="time").loc[w]
     m = np.array([g[(1, 1)], h[(1, 1)], g[(1, 0)]], float)
     return m / math.sqrt(float(m @ m))
+
+
+def dipole_coefficients(when: dt.datetime) -> np.ndarray:
+    """IGRF-14's degree-1 coefficients (g11, h11, g10) at the date, tesla."""
+    from ppigrf.ppigrf import read_shc
+    with contextlib.redirect_stdout(io.StringIO()):
+        g, h = read_shc()
+    w = _naive(when)
+    index = g.index.union([w])
+    g = g.reindex(index).groupby(index).first().interpolate(method="time").loc[w]
+    h = h.reindex(index).groupby(index).first().interpolate(method="time").loc[w]
+    return np.array([g[(1, 1)], h[(1, 1)], g[(1, 0)]], float) * NT
+
+
+REFERENCE_RADIUS_M = 6_371_200.0           # IGRF's reference radius a
+
+
+def dipole_field_fixed(p_fixed: np.ndarray, g_vec: np.ndarray) -> np.ndarray:
+    """The centred (tilted) dipole of IGRF's degree 1 at a planet-fixed point:
+    from V = a^3 (g . r) / r^3, B = -grad V = (a/r)^3 [3 (g . rhat) rhat - g],
+    g = (g11, h11, g10). What an on-board field model computes."""
+    p = np.asarray(p_fixed, float)
+    r = math.sqrt(float(p @ p))
+    rhat = p / r
+    return (REFERENCE_RADIUS_M / r) ** 3 * (3.0 * float(g_vec @ rhat) * rhat - g_vec)

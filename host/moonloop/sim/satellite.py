@@ -512,7 +512,8 @@ class SatellitePlant:
             "orbits_flown": self.orbits_flown,
             "min_perigee_km": self._min_perigee / 1e3,
             "min_altitude_km": self._min_alt / 1e3,
-            "lifetime_days": lifetime,
+            "lifetime_days": lifetime,       # null: beyond a century (or no prediction)
+            "lifetime_beyond_days": (lifetime_cap() if lifetime == math.inf else None),
             "n_prize": self.n_prize(),
             "detumble_time_s": self._detumble_t,
             "detumble_orbits": (self._detumble_t / self.initial_period_s
@@ -525,6 +526,11 @@ class SatellitePlant:
             "field_batches": self.env.batches,
             "counts": dict(self._counts),
         }
+
+
+def lifetime_cap() -> float:
+    from .lifetime import MAX_DAYS
+    return MAX_DAYS
 
 
 def fly(mission: Mission, law=None, end_time: float | None = None,
