@@ -9,6 +9,11 @@ model (IGRF-14 degree 1 at INIT's date) at DATA's position and time, the
 cross-product law on the X and Z coils.
 
     fake_satellite_box.py --sensors fd:N --readback fd:M --q0 w,x,y,z [--gain K]
+                          [--dipole g11,h11,g10]
+
+--dipole gives the degree-1 coefficients (tesla) instead of reading them
+from IGRF-14 at INIT's date (ppigrf imports pandas: seconds of start-up,
+more than the link's 5 s for the first TICK on a loaded machine).
 
 Each DATA on stdin is answered `CTRL,<T>, 1, 0, 0, ux, uy, uz` (the
 camera axis +Y as the box estimates it, simulator frame) during the next
@@ -39,13 +44,14 @@ def descriptor(text: str) -> int:
 
 
 class SatBox:
-    def __init__(self, readback: int, q0: np.ndarray, gain: float) -> None:
+    def __init__(self, readback: int, q0: np.ndarray, gain: float,
+                 dipole: np.ndarray | None = None) -> None:
         self.readback = readback
         self.box = GyroFieldModelBox(q0, CrossProductLaw(gain=gain))
         self.replies: list[bytes] = []
         self.buffer = b""
         self.launch: dt.datetime | None = None
-        self.g_vec: np.ndarray | None = None
+        self.g_vec: np.ndarray | None = dipole
         self.orient = None
         self.last_t_us = 0
 
@@ -55,7 +61,8 @@ class SatBox:
             if block.startswith(b"INIT,"):
                 init = protocol.parse_init(block)
                 self.launch = init.launch
-                self.g_vec = geomag.dipole_coefficients(init.launch)
+                if self.g_vec is None:
+                    self.g_vec = geomag.dipole_coefficients(init.launch)
                 self.orient = frames.planet_orientation("moon2", init.launch)
             elif block.startswith(b"DATA,") and self.orient is not None:
                 d = protocol.parse_data(block)
@@ -86,9 +93,11 @@ def main() -> int:
     parser.add_argument("--readback", type=descriptor, required=True)
     parser.add_argument("--q0", required=True)
     parser.add_argument("--gain", type=float, default=2e-6)
+    parser.add_argument("--dipole", default=None)
     args = parser.parse_args()
     q0 = np.array([float(v) for v in args.q0.split(",")])
-    box = SatBox(args.readback, q0 / np.linalg.norm(q0), args.gain)
+    dipole = np.array([float(v) for v in args.dipole.split(",")]) if args.dipole else None
+    box = SatBox(args.readback, q0 / np.linalg.norm(q0), args.gain, dipole)
     sensor_buffer = b""
     inputs = [0, args.sensors]
     while inputs:

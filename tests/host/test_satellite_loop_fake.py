@@ -28,7 +28,9 @@ def flown(tmp_path_factory):
     mission = load_mission(ROOT / "missions" / "wikisat-orbit.toml")
     sim = SatellitePlant(mission, end_time=150.0)
     q0 = ",".join(f"{v:.12f}" for v in sim.y[6:10])
-    link = SilLink([sys.executable, str(HERE / "fake_satellite_box.py"), "--q0", q0],
+    from moonloop.sim import geomag
+    g = ",".join(f"{v:.6e}" for v in geomag.dipole_coefficients(mission.init.launch))
+    link = SilLink([sys.executable, str(HERE / "fake_satellite_box.py"), f"--q0={q0}", f"--dipole={g}"],
                    name="sil-fake-satellite", plant=True, plant_timeout_s=60.0)   # its start imports pandas (ppigrf)
     out = tmp_path_factory.mktemp("out")
     result = run_session(mission, sim, link, SessionConfig(

@@ -15,9 +15,9 @@ from ..tomlsource import Table, TomlDocument
 from .config import _gyro, _mounting
 from .sensors.hmc5883l import MagSpec
 from .sensors.itg3200 import GyroSpec
+from .satlaw import COIL_DIPOLE_A_M2
 
 N_PRIZE_ORBITS = 9                 # the N-Prize's proof: nine orbits
-COIL_DIPOLE_A_M2 = 0.02            # each coil pair at full duty (the thesis)
 DEFAULT_GEOMETRY = "wikisat-v3.toml"
 
 

@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import quaternion, vec
-from .satconfig import COIL_DIPOLE_A_M2
+
+COIL_DIPOLE_A_M2 = 0.02            # each coil pair at full duty (the thesis)
 
 
 def cross_product_dipole(w_body: np.ndarray, b_body: np.ndarray, gain: float) -> np.ndarray:
