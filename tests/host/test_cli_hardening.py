@@ -155,7 +155,8 @@ def test_expect_fails_a_run_that_ends_otherwise(tmp_path, capsys):
 
 
 def test_expect_takes_every_outcome_of_the_simulator():
-    assert set(cli._outcomes()) == set(simulator.OUTCOMES)
+    from moonloop.sim import satellite
+    assert set(cli._outcomes()) == set(simulator.OUTCOMES) | set(satellite.OUTCOMES)
 
 
 @pytest.mark.parametrize("argv", [["run", "m.toml", "--link", "sil", "-v"],

@@ -43,6 +43,8 @@ from .sensors.itg3200 import Itg3200
 from .track import TrackEnvironment
 
 _EPS_T = 1e-9
+# How a satellite run ends: its orbits flown, below reentry_km, or --duration.
+OUTCOMES = ("orbits", "reentry", "duration")
 N_PRIZE_MIN_ALTITUDE_M = orbit.N_PRIZE_MIN_ALTITUDE_M
 
 
