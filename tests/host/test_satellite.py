@@ -364,3 +364,25 @@ def test_the_on_board_dipole_model_is_igrf_degree_1():
         br, bt, bp = ppigrf.igrf_gc(r / 1e3, math.degrees(math.acos(p[2] / r)),
                                     math.degrees(math.atan2(p[1], p[0])), when, max_degree=1)
         np.testing.assert_allclose(mine, [float(br[0]), float(bt[0]), float(bp[0])], atol=1e-6)
+
+
+def test_the_float_derivative_is_the_model_layers_sum(mission):
+    """_derivative (plain floats, for speed) against derivative_reference
+    (dynamics.derivative and the torque functions), drag, J2, coils,
+    residual dipole and centre-of-pressure offset all on, random states."""
+    import dataclasses
+    settings = dataclasses.replace(mission.satellite, residual_dipole_A_m2=(1e-3, -2e-3, 5e-4),
+                                   cp_offset_m=(0.002, -0.001, 0.004))
+    sim = SatellitePlant(mission, end_time=10.0, settings=settings)
+    sim.set_duty((0.4, -0.9))
+    rng = np.random.default_rng(2)
+    y0 = sim.y
+    sim.env.prepare(0.0, 1.0, y0[state.R], y0[state.V])
+    for _ in range(5):
+        y = y0.copy()
+        q = rng.normal(size=4)
+        y[state.Q] = q / np.linalg.norm(q)
+        y[state.W] = rng.normal(size=3) * 0.2
+        t = float(rng.uniform(0.0, 1.0))
+        a, b = sim._derivative(t, y), sim.derivative_reference(t, y)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-14 * np.max(np.abs(b)))

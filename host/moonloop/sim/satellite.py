@@ -131,6 +131,7 @@ class SatellitePlant:
         self._j2 = bool(mission.j2)
         self._orient = frames.planet_orientation(mission.frame, self._init.launch)
         self._axis = np.asarray(self._orient.axis, float)
+        self._axis_t = tuple(self._axis.tolist())
         self._w_earth = self._orient.rotation_rate
         veh = mission.vehicle
         self.mass_kg = float(veh.upper_mass(len(veh.stages)))
@@ -140,6 +141,9 @@ class SatellitePlant:
         self.inertia = np.asarray(settings.inertia, float)
         self._dipole_residual = np.asarray(settings.residual_dipole_A_m2, float)
         self._cp = np.asarray(settings.cp_offset_m, float)
+        self._cp_t = tuple(self._cp.tolist())
+        self._inertia_t = tuple(tuple(row) for row in self.inertia.tolist())
+        self._inertia_inv_t = tuple(tuple(row) for row in np.linalg.inv(self.inertia).tolist())
         # the start
         if start is None:
             if settings.elements is None:
@@ -174,6 +178,7 @@ class SatellitePlant:
                      if settings.magnetometer is not None else None)
         self._duty: tuple[float, float] = (0.0, 0.0)
         self._dipole = np.zeros(3)
+        self._dipole_total = tuple(self._dipole_residual.tolist())
         self._duty_abs_time = np.zeros(2)
         # the run
         self._t = 0.0
@@ -298,6 +303,7 @@ class SatellitePlant:
         cx, cz = (max(-1.0, min(1.0, float(d))) for d in duty)
         self._duty = (cx, cz)
         self._dipole = coil_dipole(self._duty, self.settings.coil_dipole_A_m2)
+        self._dipole_total = tuple((self._dipole + self._dipole_residual).tolist())
 
     def advance(self) -> bool:
         if self._finished:
@@ -356,6 +362,77 @@ class SatellitePlant:
         self.env.prepare(self._t, self._h, y[state.R], y[state.V])
 
     def _derivative(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The state's derivative in plain floats (four times a physics
+        step: numpy's per-call overhead on 3-vectors would dominate). The
+        same sums as derivative_reference (tests/host/test_satellite.py
+        holds them equal)."""
+        x, yy, z, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz = y.tolist()
+        # R (body -> simulator), rows
+        r00 = 1.0 - 2.0 * (qy * qy + qz * qz); r01 = 2.0 * (qx * qy - qw * qz)
+        r02 = 2.0 * (qx * qz + qw * qy); r10 = 2.0 * (qx * qy + qw * qz)
+        r11 = 1.0 - 2.0 * (qx * qx + qz * qz); r12 = 2.0 * (qy * qz - qw * qx)
+        r20 = 2.0 * (qx * qz - qw * qy); r21 = 2.0 * (qy * qz + qw * qx)
+        r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+        r2 = x * x + yy * yy + z * z
+        rn = math.sqrt(r2)
+        k = -self._gm / (r2 * rn)
+        ax, ay, az = k * x, k * yy, k * z
+        if self._j2:
+            jx, jy, jz = gravity.j2(x, yy, z, self._axis_t, self._gm, self._radius)
+            ax, ay, az = ax + jx, ay + jy, az + jz
+        tx = ty = tz = 0.0
+        rho = self.env.density(t)
+        if rho > 0.0:
+            e0, e1, e2 = self._axis_t
+            w_e = self._w_earth
+            ux = vx - w_e * (e1 * z - e2 * yy)
+            uy = vy - w_e * (e2 * x - e0 * z)
+            uz = vz - w_e * (e0 * yy - e1 * x)
+            c = -0.5 * rho * self.cd_area_m2 * math.sqrt(ux * ux + uy * uy + uz * uz)
+            dx, dy, dz = c * ux, c * uy, c * uz
+            m = self.mass_kg
+            ax, ay, az = ax + dx / m, ay + dy / m, az + dz / m
+            fx = r00 * dx + r10 * dy + r20 * dz          # R^T drag
+            fy = r01 * dx + r11 * dy + r21 * dz
+            fz = r02 * dx + r12 * dy + r22 * dz
+            cx, cy, cz = self._cp_t
+            tx, ty, tz = cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx
+        bx_s, by_s, bz_s = self.env.field(t).tolist()
+        bx = r00 * bx_s + r10 * by_s + r20 * bz_s
+        by = r01 * bx_s + r11 * by_s + r21 * bz_s
+        bz = r02 * bx_s + r12 * by_s + r22 * bz_s
+        mx, my, mz = self._dipole_total
+        tx += my * bz - mz * by
+        ty += mz * bx - mx * bz
+        tz += mx * by - my * bx
+        # gravity gradient: 3 GM / r^5 (r_b x I r_b)
+        pbx = r00 * x + r10 * yy + r20 * z
+        pby = r01 * x + r11 * yy + r21 * z
+        pbz = r02 * x + r12 * yy + r22 * z
+        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._inertia_t
+        ix = i00 * pbx + i01 * pby + i02 * pbz
+        iy = i10 * pbx + i11 * pby + i12 * pbz
+        iz = i20 * pbx + i21 * pby + i22 * pbz
+        g3 = 3.0 * self._gm / (r2 * r2 * rn)
+        tx += g3 * (pby * iz - pbz * iy)
+        ty += g3 * (pbz * ix - pbx * iz)
+        tz += g3 * (pbx * iy - pby * ix)
+        # Euler: I dw/dt = tau - w x I w
+        hx = i00 * wx + i01 * wy + i02 * wz
+        hy = i10 * wx + i11 * wy + i12 * wz
+        hz = i20 * wx + i21 * wy + i22 * wz
+        ex, ey, ez = tx - (wy * hz - wz * hy), ty - (wz * hx - wx * hz), tz - (wx * hy - wy * hx)
+        (n00, n01, n02), (n10, n11, n12), (n20, n21, n22) = self._inertia_inv_t
+        return np.array([
+            vx, vy, vz, ax, ay, az,
+            0.5 * (-qx * wx - qy * wy - qz * wz), 0.5 * (qw * wx + qy * wz - qz * wy),
+            0.5 * (qw * wy - qx * wz + qz * wx), 0.5 * (qw * wz + qx * wy - qy * wx),
+            n00 * ex + n01 * ey + n02 * ez, n10 * ex + n11 * ey + n12 * ez,
+            n20 * ex + n21 * ey + n22 * ez])
+
+    def derivative_reference(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The derivative from the model layer's vector pieces (dynamics.derivative,
+        gravity_gradient_torque, vec.cross): the check of _derivative."""
         r, v = y[state.R], y[state.V]
         rotation = quaternion.to_matrix(y[state.Q])
         rho = self.env.density(t)
@@ -377,9 +454,10 @@ class SatellitePlant:
                           rotation)
 
     def _after_data_step(self) -> None:
-        el = self.elements()
-        if el.closed:
-            self._min_perigee = min(self._min_perigee, el.perigee_altitude_m)
+        y = self._y
+        if orbit.energy(*y[state.R], *y[state.V], self._gm) < 0.0:
+            rp = orbit.perigee_radius(*y[state.R], *y[state.V], self._gm)
+            self._min_perigee = min(self._min_perigee, rp - self._radius)
         if (self._n_prize_fail_t is None
                 and min(self._min_perigee, self._min_alt) < N_PRIZE_MIN_ALTITUDE_M):
             self._n_prize_fail_t = self._t
