@@ -110,6 +110,13 @@ def plot(run_dir: pathlib.Path, cols: dict[str, Any], t: Any, summary: dict) -> 
     return written
 
 
+def _pieces(lon: Any) -> list[tuple[int, int]]:
+    """Index ranges of a polyline between its jumps across +-180 deg."""
+    import numpy as np
+    breaks = np.nonzero(np.abs(np.diff(lon)) > 180.0)[0] + 1
+    return list(zip(np.r_[0, breaks].tolist(), np.r_[breaks, len(lon)].tolist()))
+
+
 def _ground_track(run_dir: pathlib.Path, cols: dict[str, Any], summary: dict
                   ) -> pathlib.Path | None:
     import matplotlib.pyplot as plt
@@ -125,9 +132,9 @@ def _ground_track(run_dir: pathlib.Path, cols: dict[str, Any], summary: dict
         return None
     fig, ax = plt.subplots(figsize=(11, 6), layout="constrained")
     for line in load_coastlines():
-        ax.plot(line[:, 0], line[:, 1], lw=0.5, color="0.4")
-    breaks = np.nonzero(np.abs(np.diff(lon)) > 180.0)[0] + 1
-    for i, (a, b) in enumerate(zip(np.r_[0, breaks], np.r_[breaks, len(lon)])):
+        for a, b in _pieces(line[:, 0]):          # a line crossing the date line, in two
+            ax.plot(line[a:b, 0], line[a:b, 1], lw=0.5, color="0.4")
+    for i, (a, b) in enumerate(_pieces(lon)):
         ax.plot(lon[a:b], lat[a:b], lw=0.9, color="tab:red", label="ground track" if i == 0 else None)
     ax.plot(lon[:1], lat[:1], "k^", label="start")
     ax.plot(lon[-1:], lat[-1:], "ko", label="end")
