@@ -14,7 +14,7 @@ wall time. Then (with --links) `moonloop run MISSION --link sil` and
 under simavr), which needs the firmware's satellite application.
 
 Run: .venv/bin/python bench/bench_satellite.py [--case orbit|mag|250km|all] [--links]
-         [--duration S] [--no-j2]
+         [--duration S] [--no-j2] [--ideal]
 """
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ CASES = {"orbit": "wikisat-orbit.toml", "mag": "wikisat-orbit-mag.toml",
          "250km": "wikisat-250km.toml"}
 
 
-def fly_reference(path: Path, duration: float | None, j2: bool = True
+def fly_reference(path: Path, duration: float | None, j2: bool = True, ideal: bool = False
                   ) -> tuple[dict, float, dict]:
     mission = load_mission(path)
     if not j2:
@@ -56,7 +56,9 @@ def fly_reference(path: Path, duration: float | None, j2: bool = True
     while not sim.finished:
         sample = sim.sense()
         w = np.array(sample.rates_rad_s)
-        if magnetometer:
+        if ideal:                       # what the law does knowing the truth
+            duty = box.law.duty(sim.y[state.W], sim.field_body())
+        elif magnetometer:
             duty = bdot.duty(sim.t, np.array(sample.magnetic_field_T))
         else:
             if sim.t >= next_data - 1e-9:          # DATA: the on-board model at its position
@@ -98,11 +100,13 @@ def main() -> int:
     p.add_argument("--links", action="store_true")
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--no-j2", action="store_true", help="fly without J2 (the lifetime check)")
+    p.add_argument("--ideal", action="store_true",
+                   help="the cross-product law on the true rates and the true body field")
     args = p.parse_args()
     names = list(CASES) if args.case == "all" else [args.case]
     for name in names:
         path = REPO / "missions" / CASES[name]
-        s, wall, end = fly_reference(path, args.duration, j2=not args.no_j2)
+        s, wall, end = fly_reference(path, args.duration, j2=not args.no_j2, ideal=args.ideal)
         pe = s["pointing_error_deg"] or {}
         print(f"{name}: {s['outcome']} at T = {s['t_end_s']:.0f} s, {s['orbits_flown']:.2f} orbits,"
               f" wall {wall:.1f} s ({s['steps'] / wall:.0f} DATA steps/s)")
