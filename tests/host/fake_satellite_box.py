@@ -92,7 +92,7 @@ def main() -> int:
     parser.add_argument("--sensors", type=descriptor, required=True)
     parser.add_argument("--readback", type=descriptor, required=True)
     parser.add_argument("--q0", required=True)
-    parser.add_argument("--gain", type=float, default=2e-6)
+    parser.add_argument("--gain", type=float, default=8.865e-7)
     parser.add_argument("--dipole", default=None)
     args = parser.parse_args()
     q0 = np.array([float(v) for v in args.q0.split(",")])

@@ -43,7 +43,7 @@ def test_the_plant_loop_flies_the_satellite_on_the_box_coils(flown):
     s = result.summary
     assert result.aborted is None, result.aborted
     assert s["model"] == "satellite" and s["outcome"] == "duration"
-    assert s["blocks"]["plant_steps"] == pytest.approx(150.0 / 0.2, abs=2)
+    assert s["blocks"]["plant_steps"] == pytest.approx(150.0 / 1.0, abs=2)
     assert s["blocks"]["ctrl_accepted"] >= 145
     assert s["coil_duty"][0] > 0.0 and s["coil_duty"][1] > 0.0
 
@@ -63,9 +63,10 @@ def _number(text: str) -> float:
 
 def test_the_law_damps_the_rate_across_the_field(flown):
     """The cross-product law's torque is -k w_perp: the rate across the true
-    field falls from its start (about 7.5 of the 10 deg/s) to about 1 deg/s,
+    field falls from its start (about 8.7 of the 10 deg/s) to 1 to 2 deg/s,
     what the box's estimate errors leave (its dipole model and its
-    gyro-propagated attitude); the rate along the field it cannot touch."""
+    gyro-propagated attitude) at the firmware's gain (a 20 s time constant
+    about Y); the rate along the field it cannot touch."""
     result, _ = flown
     perp = []
     for r in _states(result):
@@ -76,7 +77,7 @@ def test_the_law_damps_the_rate_across_the_field(flown):
         bh = b / np.linalg.norm(b)
         perp.append(float(np.linalg.norm(w - (w @ bh) * bh)))
     assert perp[0] > 5.0
-    assert max(perp[-60:]) < 2.0
+    assert float(np.mean(perp[-60:])) < 0.25 * perp[0]
 
 
 def test_the_box_estimate_is_logged_against_the_truth(flown):

@@ -40,11 +40,11 @@ class SatelliteSettings:
     geometry_mass_kg: float = 0.0
     elements: OrbitElements | None = OrbitElements()   # None: from a launch run (--from)
     orbits: float = float(N_PRIZE_ORBITS)
-    physics_dt_s: float = 0.2
+    physics_dt_s: float = 1.0
     seed: int = 1
     initial_rate_deg_s: float = 10.0
     rate_axis: tuple[float, float, float] | None = None   # None: random (seeded)
-    initial_attitude: str = "random"           # or "nadir": +Y down, +Z along the velocity
+    initial_attitude: str = "nadir"            # +Y down, +Z along the velocity; or "random"
     coil_dipole_A_m2: float = COIL_DIPOLE_A_M2
     residual_dipole_A_m2: tuple[float, float, float] = (0.0, 0.0, 0.0)
     cp_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)   # centre of pressure - CoM, body
@@ -105,7 +105,7 @@ def parse_satellite(doc: TomlDocument, origin: str) -> SatelliteSettings | None:
     axis = root.vector("rate_axis", 3, None)
     if axis is not None and not math.hypot(*axis) > 0:
         raise root.error("[satellite] rate_axis must not be zero", "rate_axis")
-    attitude = root.string("initial_attitude", "random")
+    attitude = root.string("initial_attitude", "nadir")
     if attitude not in ("random", "nadir"):
         raise root.error(f"[satellite] initial_attitude must be 'random' or 'nadir', "
                          f"not {attitude!r}", "initial_attitude")
@@ -118,7 +118,7 @@ def parse_satellite(doc: TomlDocument, origin: str) -> SatelliteSettings | None:
     return SatelliteSettings(
         inertia=inertia, geometry_source=str(gpath), geometry_mass_kg=gmass,
         elements=elements, orbits=orbits,
-        physics_dt_s=root.number("physics_dt_s", 0.2, positive=True, at_most=1.0),
+        physics_dt_s=root.number("physics_dt_s", 1.0, positive=True, at_most=1.0),
         seed=root.integer("seed", 1, minimum=0),
         initial_rate_deg_s=root.number("initial_rate_deg_s", 10.0, non_negative=True),
         rate_axis=axis, initial_attitude=attitude,

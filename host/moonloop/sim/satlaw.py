@@ -43,10 +43,15 @@ def duty_of(m_body: np.ndarray, dipole_a_m2: float = COIL_DIPOLE_A_M2) -> tuple[
     return cx, cz
 
 
+# The firmware's gain (law_satellite.h): k = Iyy / 20 s, a 20 s time constant
+# across the field about Y, k h / Izz = 1.03 on the minor axis at a 1 s step.
+DEFAULT_GAIN_N_M_S = 8.865e-7
+
+
 @dataclass
 class CrossProductLaw:
     """The cross-product law on a body field; gain k in N m s."""
-    gain: float = 2e-6
+    gain: float = DEFAULT_GAIN_N_M_S
     dipole_a_m2: float = COIL_DIPOLE_A_M2
 
     def duty(self, w_body: np.ndarray, b_body: np.ndarray) -> tuple[float, float]:
@@ -57,8 +62,8 @@ class CrossProductLaw:
 
 @dataclass
 class BdotLaw:
-    """B-dot on successive magnetometer samples; gain in A m^2 s."""
-    gain: float = 2e-6
+    """B-dot on successive magnetometer samples; gain in N m s (as k above)."""
+    gain: float = DEFAULT_GAIN_N_M_S
     dipole_a_m2: float = COIL_DIPOLE_A_M2
     _last: np.ndarray | None = None
     _last_t: float = 0.0

@@ -13,7 +13,7 @@ wall time. Then (with --links) `moonloop run MISSION --link sil` and
 `--link simavr` over nine orbits, their wall time (target under 15 minutes
 under simavr), which needs the firmware's satellite application.
 
-Run: .venv/bin/python bench/bench_satellite.py [--case orbit|mag|250km|all] [--links]
+Run: .venv/bin/python bench/bench_satellite_orbit.py [--case orbit|mag|250km|all] [--links]
          [--duration S] [--no-j2] [--ideal]
 """
 from __future__ import annotations
