@@ -267,7 +267,7 @@ def _add_run(sub: Any) -> None:
 def _outcomes() -> tuple[str, ...]:
     # simulator.OUTCOMES, without importing numpy for --help
     return ("orbit", "landed", "crashed", "duration", "time-limit", "no-liftoff",
-            "orbits", "reentry")
+            "orbits", "reentry", "diverged")
 
 
 def _load_mission(args: argparse.Namespace) -> Any:

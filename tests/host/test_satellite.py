@@ -386,3 +386,26 @@ def test_the_float_derivative_is_the_model_layers_sum(mission):
         t = float(rng.uniform(0.0, 1.0))
         a, b = sim._derivative(t, y), sim.derivative_reference(t, y)
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-14 * np.max(np.abs(b)))
+
+
+def test_a_fast_spin_is_sub_stepped_as_a_fine_integration_flies_it(mission):
+    """A body spun to 200 deg/s (what a pumping law leaves): at a 1 s step
+    the plant sub-steps the rotation; the attitude and rates after 20 s
+    match the same plant flown at a 0.01 s step (0.035 rad a step)."""
+    import dataclasses
+    from moonloop.mission import with_changes
+    m = with_changes(mission, atmosphere="none")
+    out = []
+    for dt_s in (1.0, 0.01):
+        settings = dataclasses.replace(m.satellite, initial_rate_deg_s=200.0,
+                                       rate_axis=(1.0, 0.3, 0.2), physics_dt_s=dt_s)
+        sim = SatellitePlant(m, end_time=20.0, settings=settings)
+        while not sim.finished:
+            sim.advance()
+        out.append((sim.y, sim.summary()))
+    (coarse, s_coarse), (fine, s_fine) = out
+    assert s_coarse["outcome"] == "duration" and s_coarse["attitude_substeps"] > 0
+    assert s_fine["attitude_substeps"] == 0
+    np.testing.assert_allclose(coarse[state.W], fine[state.W], atol=1e-5)
+    dq = quaternion.multiply(coarse[state.Q] * np.array([1, -1, -1, -1]), fine[state.Q])
+    assert 2 * math.acos(min(1.0, abs(dq[0]))) < 1e-4

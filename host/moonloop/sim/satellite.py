@@ -44,7 +44,10 @@ from .track import TrackEnvironment
 
 _EPS_T = 1e-9
 # How a satellite run ends: its orbits flown, below reentry_km, or --duration.
-OUTCOMES = ("orbits", "reentry", "duration")
+OUTCOMES = ("orbits", "reentry", "duration", "diverged")
+MAX_TURN_RAD = 0.05         # rotation per RK4 sub-step, at most (the minor axis
+                            # couples the others at rates above |w|: 0.2 rad left 1e-4)
+MAX_SUBSTEPS = 4000
 N_PRIZE_MIN_ALTITUDE_M = orbit.N_PRIZE_MIN_ALTITUDE_M
 
 
@@ -194,6 +197,8 @@ class SatellitePlant:
         self._estimate: np.ndarray | None = None
         self._counts = {"bad_attitude": 0, "bad_duty": 0}
         self._n_prize_fail_t: float | None = None
+        self._substeps = 0
+        self._max_rate = self._rate_deg_s()
 
     # ---- set-up ------------------------------------------------------------------------
     @staticmethod
@@ -324,12 +329,29 @@ class SatellitePlant:
     def _physics_step(self, h: float) -> None:
         y0, t0 = self._y, self._t
         self.env.prepare(t0, h, y0[state.R], y0[state.V])
-        y1 = integrate.rk4_step(self._derivative, t0, y0, h)
+        # A body spun up past what one RK4 step resolves (a law pumping
+        # energy in) is integrated in sub-steps of at most MAX_TURN_RAD of
+        # rotation each (the duty held), up to MAX_SUBSTEPS.
+        turn = vec.norm(y0[state.W]) * h
+        n = max(1, int(math.ceil(turn / MAX_TURN_RAD)))
+        if n > MAX_SUBSTEPS:
+            self._diverged(f"the body turns {math.degrees(turn / h):.0f} deg/s, beyond "
+                           f"{MAX_SUBSTEPS} sub-steps of physics_dt")
+            return
+        y1, hs = y0, h / n
+        for i in range(n):
+            y1 = integrate.rk4_step(self._derivative, t0 + i * hs, y1, hs)
+        if not np.all(np.isfinite(y1)):
+            self._diverged("the state is no longer finite")
+            return
+        if n > 1:
+            self._substeps += n - 1
         self._y, self._t = y1, t0 + h
         self._duty_abs_time += np.abs(self._duty) * h
         r0, r1 = y0[state.R], y1[state.R]
         self._swept += math.atan2(vec.norm(vec.cross(r0, r1)), float(r0 @ r1))
         rate = self._rate_deg_s()
+        self._max_rate = max(self._max_rate, rate)
         if self._detumble_t is None and rate < self.settings.detumbled_deg_s:
             self._detumble_t = self._t
             self._event("detumbled", rate_deg_s=rate)
@@ -473,6 +495,10 @@ class SatellitePlant:
     def _finish(self, outcome: str) -> None:
         self._finished, self._outcome = True, outcome
 
+    def _diverged(self, why: str) -> None:
+        self._event("diverged", reason=why, rate_deg_s=self._rate_deg_s())
+        self._finish("diverged")
+
     def _event(self, name: str, **detail: float) -> Event:
         ev = Event(name, self._t, detail)
         self.events.append(ev)
@@ -604,6 +630,8 @@ class SatellitePlant:
             "inertia_kg_m2": self.inertia.tolist(),
             "cd_area_m2": self.cd_area_m2, "mass_kg": self.mass_kg,
             "field_batches": self.env.batches,
+            "attitude_substeps": self._substeps,
+            "max_rate_deg_s": self._max_rate,
             "counts": dict(self._counts),
         }
 
