@@ -94,6 +94,8 @@ def coil_dipole(duty: tuple[float, float] | None, dipole_a_m2: float) -> np.ndar
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     c = float(a @ b) / (vec.norm(a) * vec.norm(b))
+    if not math.isfinite(c):            # min/max would turn NaN into 1 (0 deg)
+        return math.nan
     return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
