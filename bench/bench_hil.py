@@ -14,6 +14,10 @@
    of --mission-s emulated seconds (default 600: ten minutes).
 
 Run: .venv/bin/python bench/bench_hil.py [--mission-s 600] [--quick]
+         [--app guidance|launcher|both] [--bauds 500000,1000000] [--no-latency]
+         [--no-emulation]
+The launcher application has no DIAG block: its overrun counts are not
+printed.
 """
 from __future__ import annotations
 
@@ -35,20 +39,34 @@ BAUDS = (115200, 250000, 500000, 1000000)
 CROSSOVER_BAUDS = (333333, 400000)
 # Beyond what the firmware can take: the only faster exact rate (U2X, UBRR 0).
 BEYOND_BAUDS = (2000000,)
-STREAM_BAUDS = (250000, 500000)
+STREAM_BAUDS = (500000, 1000000)
 STREAM_MAX_BLOCKS = 20
 
 
-def firmware_for(baud: int) -> Path:
-    """build/avr for 115200; a private build for other bauds, so the shared
-    image is never rebuilt with another baud."""
-    if baud == 115200:
+def firmware_for(baud: int, app: str = "guidance") -> Path:
+    """build/avr for the guidance at 115200; a private build for other bauds
+    and the launcher, so the shared images are never rebuilt with another
+    baud."""
+    if baud == 115200 and app == "guidance":
         subprocess.run(["make", "-s", "firmware", "hil"], cwd=REPO, check=True)
         return REPO / "build" / "avr" / "blackbox.elf"
-    build = f"build/bench-hil/b{baud}"
-    subprocess.run(["make", "-s", f"BUILD={build}", f"BAUD={baud}", "firmware"], cwd=REPO,
-                   check=True, stdout=subprocess.DEVNULL)
-    return REPO / build / f"avr-atmega328p-{FREQ}-{baud}" / "blackbox.elf"
+    subprocess.run(["make", "-s", "hil"], cwd=REPO, check=True, stdout=subprocess.DEVNULL)
+    build = f"build/bench-hil/{app}-b{baud}"
+    subprocess.run(["make", "-s", f"BUILD={build}", f"BAUD={baud}", f"APP={app}", "firmware"],
+                   cwd=REPO, check=True, stdout=subprocess.DEVNULL)
+    tag = "" if app == "guidance" else f"-{app}"
+    if baud == 115200:  # the default board keeps the contract path
+        return REPO / build / f"avr{tag}" / "blackbox.elf"
+    return REPO / build / f"avr{tag}-atmega328p-{FREQ}-{baud}" / "blackbox.elf"
+
+
+def diag_counts(board: LockstepBoard, app: str) -> str:
+    """dropped and rx_overruns from the firmware's DIAG (the guidance's only)."""
+    if app != "guidance":
+        return "(no DIAG in this application)"
+    diag, _ = board.exchange(b"DIAG\0")
+    fields = diag.decode(errors="replace").split(",")
+    return f"DIAG dropped={fields[3]} rx_overruns={fields[9]}"
 
 
 def blocks_of_transcript() -> tuple[bytes, list[bytes]]:
@@ -88,22 +106,20 @@ def latency(replies: list[dict]) -> None:
                        ("  firmware time beyond the line     ", beyond)):
         print(f"  {name}: median {statistics.median(vals):9.0f} | {us(statistics.median(vals)):8.1f}"
               f"   max {max(vals):9.0f} | {us(max(vals)):8.1f}")
-    print("  target: <= 4000 cycles from terminator to CTRL handed over")
+    print("  target: <= 2000 cycles from terminator to the first CTRL byte")
 
 
-def loop_rate(baud: int, steps: int) -> None:
+def loop_rate(baud: int, steps: int, app: str = "guidance") -> None:
     init, data = blocks_of_transcript()
-    with LockstepBoard(BoardConfig(elf=firmware_for(baud))) as board:
+    with LockstepBoard(BoardConfig(elf=firmware_for(baud, app))) as board:
         board.exchange(init, replies=0)
         start = board.state()["cycle"]
         replies = run_steps(board, b"", data, steps)
-        end = board.state()["cycle"]
-        diag, _ = board.exchange(b"DIAG\0")
+        diag = diag_counts(board, app)
     answered = [r for r in replies if r["answered"]]
     if len(answered) < steps:
-        fields = diag.decode(errors="replace").split(",")
-        print(f"  {baud:8d} baud: only {len(answered)}/{steps} DATA answered; firmware DIAG "
-              f"dropped={fields[3]} rx_overruns={fields[9]} (it cannot parse at this line rate)")
+        print(f"  {baud:8d} baud: only {len(answered)}/{steps} DATA answered; firmware {diag} "
+              f"(it cannot parse at this line rate)")
         return
     # Work still queued when the terminator arrives shows as latency.
     backlog = statistics.median(r["tx_first"] - r["rx_last"] for r in answered)
@@ -121,24 +137,23 @@ def stamp_of(block: bytes) -> bytes:
     return block.split(b",")[1].strip()
 
 
-def streamed(baud: int, blocks: int) -> None:
+def streamed(baud: int, blocks: int, app: str = "guidance") -> None:
     """blocks DATA in one go at the line rate; which of them got a CTRL.
     The board queues at most 8192 bytes per transfer: about 24 DATA."""
     init, data = blocks_of_transcript()
     blocks = min(blocks, STREAM_MAX_BLOCKS)
     sent = [data[i % len(data)] for i in range(blocks)]
-    with LockstepBoard(BoardConfig(elf=firmware_for(baud))) as board:
+    with LockstepBoard(BoardConfig(elf=firmware_for(baud, app))) as board:
         board.exchange(init, replies=0)
         reply = board.xfer(b"".join(sent), board.cycles(2.0), replies=blocks)
-        diag, _ = board.exchange(b"DIAG\0")
+        diag = diag_counts(board, app)
     out = bytes.fromhex(reply["out"]).split(b"\0")
     stamps = [stamp_of(c) for c in out if c.startswith(b"CTRL,")]
     wanted = [stamp_of(b) for b in sent]
     matched = sum(1 for s in stamps if s in wanted)
-    fields = diag.decode(errors="replace").split(",")
     print(f"  {baud:8d} baud, {blocks} DATA back to back: {matched} answered "
           f"({100 * matched / blocks:.0f} %), {len(stamps) - matched} CTRL not matching any DATA; "
-          f"DIAG dropped={fields[3]} rx_overruns={fields[9]}")
+          f"{diag}")
 
 
 def emulation_speed(mission_s: float) -> None:
@@ -159,23 +174,40 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mission-s", type=float, default=600.0)
     ap.add_argument("--quick", action="store_true", help="60 s mission, 50 steps per baud")
+    ap.add_argument("--app", choices=("guidance", "launcher", "both"), default="both",
+                    help="the application(s) whose loop rate and degradation are measured")
+    ap.add_argument("--bauds", type=str, default="",
+                    help="comma-separated bauds for the loop rate (default: all of the table)")
+    ap.add_argument("--no-latency", action="store_true", help="skip the 115200 latency part")
+    ap.add_argument("--no-emulation", action="store_true", help="skip the emulation speed part")
     args = ap.parse_args()
     steps = 50 if args.quick else 200
+    apps = ("guidance", "launcher") if args.app == "both" else (args.app,)
     init, data = blocks_of_transcript()
-    with LockstepBoard(BoardConfig(elf=firmware_for(115200))) as board:
-        latency(run_steps(board, init, data, len(data)))
-    print("loop rate, host answering at once:")
-    for baud in BAUDS:
-        loop_rate(baud, steps)
-    print("between them, where the firmware stops keeping up:")
-    for baud in CROSSOVER_BAUDS:
-        loop_rate(baud, steps)
-    print("beyond what it can take:")
-    for baud in BEYOND_BAUDS:
-        loop_rate(baud, steps)
-    for baud in STREAM_BAUDS:
-        streamed(baud, steps)
-    emulation_speed(60.0 if args.quick else args.mission_s)
+    if not args.no_latency:
+        with LockstepBoard(BoardConfig(elf=firmware_for(115200))) as board:
+            latency(run_steps(board, init, data, len(data)))
+    chosen = [int(b) for b in args.bauds.split(",") if b.strip()]
+    for app in apps:
+        if chosen:
+            print(f"{app}: loop rate, host answering at once:")
+            for baud in chosen:
+                loop_rate(baud, steps, app)
+        else:
+            print(f"{app}: loop rate, host answering at once:")
+            for baud in BAUDS:
+                loop_rate(baud, steps, app)
+            print(f"{app}: between them, where the firmware stops keeping up:")
+            for baud in CROSSOVER_BAUDS:
+                loop_rate(baud, steps, app)
+            print(f"{app}: beyond what it can take:")
+            for baud in BEYOND_BAUDS:
+                loop_rate(baud, steps, app)
+        print(f"{app}: degradation, DATA streamed back to back:")
+        for baud in STREAM_BAUDS:
+            streamed(baud, steps, app)
+    if not args.no_emulation:
+        emulation_speed(60.0 if args.quick else args.mission_s)
 
 
 if __name__ == "__main__":

@@ -49,10 +49,15 @@
 #define APP_SENSOR_PROBE_STEPS 64u /* retry absent sensors every so many reads */
 #define APP_TICKS_PER_POLL 8u      /* inner-loop ticks run before the UART is served again */
 /* CPU cycles to work out and stage a reply on the 328P at 16 MHz
- * (bench/bench_cycles.py: guidance 17.5k, CTRL writer 12.8k, rounded up).
- * When the RX ring could not hold what arrives meanwhile, the reply is
- * worked out at the terminator instead: later, but no block is lost. */
-#define APP_REPLY_CYCLES 33000u
+ * (bench/bench_cycles.py: guidance 17.5k, CTRL writer 12.8k, rounded up),
+ * in two parts: the law, then the CTRL staged. Each is done at the end of
+ * the first field from law_last_data_field() on where the RX ring can hold
+ * what arrives meanwhile (at 500000 baud the law at the law's last field,
+ * the CTRL a few fields later, once the ring has drained). What is not done
+ * by the terminator is done then: the CTRL is then sent as it is formatted,
+ * later, but no block is lost. */
+#define APP_LAW_CYCLES 20000u
+#define APP_WRITE_CYCLES 15000u
 
 enum {
     APP_SENSOR_GYRO_FAILED = 0x01u,
@@ -70,6 +75,7 @@ typedef struct {
 typedef struct {
     bool staged;                    /* its bytes wait uncommitted in the TX ring */
     bool computed;
+    bool unstageable;               /* the TX ring had no room for it: sent at the end */
     law_ctrl ctrl;
 } app_reply;
 
@@ -260,13 +266,23 @@ static bool app_write_ctrl(proto_sink sink)
                             c->dir[0], c->dir[1], c->dir[2], s_app.terminator, false);
 }
 
-/* The law's last DATA field has arrived: work the reply out and stage it. */
-static void app_stage_reply(void)
+/* A DATA field from the law's last on has ended: work the reply out and
+ * stage it, each part when the RX ring can wait for it. */
+static void app_early_reply(void)
 {
-    app_compute_reply();
-    s_app.reply.staged = app_write_ctrl(sink_stage);
-    if (!s_app.reply.staged) {
-        hal_uart_discard(); /* no room yet: written when the block ends */
+    app_reply *r = &s_app.reply;
+    if (!r->computed) {
+        if (!hal_uart_rx_can_wait(APP_LAW_CYCLES)) {
+            return;
+        }
+        app_compute_reply();
+    }
+    if (!r->staged && !r->unstageable && hal_uart_rx_can_wait(APP_WRITE_CYCLES)) {
+        r->staged = app_write_ctrl(sink_stage);
+        if (!r->staged) {
+            hal_uart_discard(); /* no room: written when the block ends */
+            r->unstageable = true;
+        }
     }
 }
 
@@ -408,10 +424,10 @@ static void app_handle_byte(uint8_t byte)
             if (s_app.parser.field_done == 0) {
                 s_app.reply.staged = false;
                 s_app.reply.computed = false;
+                s_app.reply.unstageable = false;
             } else if (APP_WITH_EARLY_REPLY &&
-                       s_app.parser.field_done == law_last_data_field() &&
-                       hal_uart_rx_can_wait(APP_REPLY_CYCLES)) {
-                app_stage_reply();
+                       s_app.parser.field_done >= law_last_data_field()) {
+                app_early_reply();
             }
         }
         break;

@@ -57,6 +57,12 @@ _Static_assert(UART_RX_FE == _BV(FE0) && UART_RX_DOR == _BV(DOR0) && UART_RX_UPE
 #error "BOARD_BAUD cannot be reached within 4 % at this F_CPU"
 #endif
 
+/* 1: the RX interrupt's common case in assembly (below); 0: all of it in C
+ * (the smaller image). */
+#ifndef UART_RX_FAST_ISR
+#define UART_RX_FAST_ISR 1
+#endif
+
 /* RX: a ring of its own at a fixed address rather than a `ring`, so the
  * interrupt needs no pointer loads and saves fewer registers (it runs for
  * every byte: at 1 Mbaud there are 160 cycles per byte in all). The same
@@ -90,12 +96,82 @@ bool hal_avr_uart_rx_pending(void)
 /* A block that lost a byte is worthless: uart_rx_take marks it with
  * HAL_UART_LOST, which no block accepts, so the parser drops it and looks
  * for the next header. */
+#if UART_RX_FAST_ISR
+/* The RX interrupt in two parts. Almost every byte is good, finds no block
+ * being lost and room in the ring: the naked vector below does exactly that
+ * case (uart_rx_take's last two lines) with four registers saved: 58 cycles
+ * with the interrupt response and the vector's jump, where the compiled ISR
+ * took 90 (every byte at 1 Mbaud has 160). Anything else (an error flag, a block being lost, a
+ * full ring) hands the flags and the byte over in GPIOR1 and GPIOR2, puts
+ * every register back and jumps to the second part, an ordinary ISR
+ * around uart_rx_take (the code the cmocka tests check), which returns
+ * with reti in its place. Neither GPIOR is used anywhere else. */
+void __vector_uart_rx_rest(void) __attribute__((signal, used, externally_visible));
+void __vector_uart_rx_rest(void)
+{
+    uart_rx_take(&uart_rx, &uart_counters, GPIOR1, GPIOR2);
+}
+
+ISR(USART_RX_vect, ISR_NAKED)
+{
+    __asm__ __volatile__(
+        "push r24\n\t"
+        "in r24, __SREG__\n\t"
+        "push r24\n\t"
+        "push r25\n\t"
+        "push r30\n\t"
+        "push r31\n\t"
+        "lds r24, %[ucsra]\n\t"          /* flags first: reading UDR0 clears them */
+        "lds r25, %[udr]\n\t"
+        "andi r24, %[errors]\n\t"
+        "lds r30, %[lost]\n\t"
+        "or r30, r24\n\t"
+        "brne 2f\n\t"                   /* an error, or a block being lost */
+        "lds r30, %[head]\n\t"
+        "mov r24, r30\n\t"
+        "subi r24, 0xFF\n\t"            /* next = (head + 1) & mask */
+        "andi r24, %[mask]\n\t"
+        "lds r31, %[tail]\n\t"
+        "cp r24, r31\n\t"
+        "breq 1f\n\t"                   /* full */
+        "ldi r31, 0\n\t"
+        "subi r30, lo8(-(%[storage]))\n\t"
+        "sbci r31, hi8(-(%[storage]))\n\t"
+        "st Z, r25\n\t"
+        "sts %[head], r24\n\t"
+        "pop r31\n\t"
+        "pop r30\n\t"
+        "pop r25\n\t"
+        "pop r24\n\t"
+        "out __SREG__, r24\n\t"
+        "pop r24\n\t"
+        "reti\n\t"
+        "1:\n\t"
+        "ldi r24, 0\n\t"                /* full: the flags had no error */
+        "2:\n\t"
+        "out %[gp_status], r24\n\t"
+        "out %[gp_byte], r25\n\t"
+        "pop r31\n\t"
+        "pop r30\n\t"
+        "pop r25\n\t"
+        "pop r24\n\t"
+        "out __SREG__, r24\n\t"
+        "pop r24\n\t"
+        "jmp __vector_uart_rx_rest\n\t"
+        :
+        : [ucsra] "i"(&UCSR0A), [udr] "i"(&UDR0), [errors] "M"(UART_RX_ERROR_FLAGS),
+          [lost] "i"(&uart_rx.lost), [head] "i"(&uart_rx.head), [tail] "i"(&uart_rx.tail),
+          [mask] "M"(UART_RX_MASK), [storage] "i"(uart_rx.storage),
+          [gp_status] "I"(_SFR_IO_ADDR(GPIOR1)), [gp_byte] "I"(_SFR_IO_ADDR(GPIOR2)));
+}
+#else
 ISR(USART_RX_vect)
 {
     /* Flags first: reading UDR0 clears them. */
     const uint8_t status = UCSR0A;
     uart_rx_take(&uart_rx, &uart_counters, status, UDR0);
 }
+#endif
 
 ISR(USART_UDRE_vect)
 {
@@ -107,9 +183,14 @@ ISR(USART_UDRE_vect)
     UDR0 = (uint8_t)byte;
 }
 
-/* The RX interrupt's cycles per byte, entry to reti (measured on the
- * disassembly: about 85), rounded up. */
+/* The RX interrupt's cycles per byte, from the interrupt response to reti,
+ * rounded up (counted on the disassembly: the compiled ISR 90, the naked
+ * fast path 58). */
+#if UART_RX_FAST_ISR
+#define UART_RX_ISR_CYCLES 64UL
+#else
 #define UART_RX_ISR_CYCLES 96UL
+#endif
 /* CPU cycles per received byte at the line rate: 10-bit 8N1 frames, 11-bit
  * 8E1 frames. */
 #define UART_FRAME_BITS (BOARD_UART_PARITY_EVEN ? 11UL : 10UL)
