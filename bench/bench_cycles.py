@@ -45,7 +45,7 @@ def main() -> None:
     lines = TRANSCRIPT.read_text().splitlines()
     init, data = lines[0].encode(), [l.encode() for l in lines[1:1 + args.blocks]]
     per_byte: dict[str, list[float]] = {"A": [], "G": []}
-    direction, writer = [], []
+    direction, writer, formatter = [], [], []
     with LockstepBoard(BoardConfig(elf=ELF)) as board:
         timed(board, "I", init)
         for block in data:
@@ -55,6 +55,7 @@ def main() -> None:
                 per_byte[mode].append((timed(board, mode, block) - empty) / n)
             direction.append(timed(board, "D", block))
             writer.append(timed(board, "W", block))
+            formatter.append(timed(board, "F", block))
         bracket = timed(board, "I", init)  # the bracket around no work
     print(f"{len(data)} DATA blocks of the transcript, {statistics.mean(len(b) + 1 for b in data):.0f} B "
           f"each, ATmega328P at 16 MHz (bracket itself: {bracket} cycles)")
@@ -65,6 +66,7 @@ def main() -> None:
               f"max {max(vals):6.1f}")
     print(f"  guidance_direction: median {statistics.median(direction) - bracket:.0f} cycles")
     print(f"  proto_write_ctrl:   median {statistics.median(writer) - bracket:.0f} cycles")
+    print(f"  of which proto_format_float x4: median {statistics.median(formatter) - bracket:.0f} cycles")
 
 
 if __name__ == "__main__":

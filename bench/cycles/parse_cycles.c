@@ -14,6 +14,7 @@
  *   I  parse an INIT untimed and keep its guidance parameters
  *   D  parse a DATA untimed, then time guidance_direction
  *   W  parse a DATA untimed, then time proto_write_ctrl into RAM
+ *   F  time proto_format_float on the four floats W writes (no sink)
  */
 #include <avr/io.h>
 #include <stdbool.h>
@@ -133,6 +134,16 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
                                0.15185231f, 0.98445272f, -0.08828195f, 0u, false);
         uart_put(0);
         break;
+    case 'F': {
+        char digits[PROTO_FLOAT_TEXT_MAX];
+        uart_put('S');
+        s_sink = proto_format_float(digits, 0.0123456f);
+        s_sink = proto_format_float(digits, 0.15185231f);
+        s_sink = proto_format_float(digits, 0.98445272f);
+        s_sink = proto_format_float(digits, -0.08828195f);
+        uart_put(0);
+        break;
+    }
     default:
         uart_put('?');
         uart_put(0);

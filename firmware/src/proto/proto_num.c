@@ -227,6 +227,55 @@ static uint8_t fmt_uint(char *out, uint32_t value, uint8_t min_digits)
     return count;
 }
 
+/* Two decimal digits of v < 100: v / 10 as (v * 103) >> 10, exact below
+ * 179 (an 8 x 8 multiply on the AVR). */
+static void fmt_2(char *out, uint8_t v)
+{
+    const uint8_t tens = (uint8_t)(((uint16_t)v * 103u) >> 10);
+    out[0] = (char)('0' + tens);
+    out[1] = (char)('0' + (uint8_t)(v - (uint8_t)(tens * 10u)));
+}
+
+/* Four decimal digits of v < 10000, zero-padded: v / 100 as
+ * (v * 5243) >> 19, exact below 43699 (a 16 x 16 multiply). */
+static void fmt_4(char *out, uint16_t v)
+{
+    const uint8_t hundreds = (uint8_t)(((uint32_t)v * 5243u) >> 19);
+    fmt_2(out, hundreds);
+    fmt_2(out + 2, (uint8_t)(v - (uint16_t)hundreds * 100u));
+}
+
+/* The eight decimals of a fraction below 10^8, zero-padded, as two groups
+ * of four. The quotient by 10^4 is estimated from the top 16 bits,
+ * (fraction >> 11) * 13421 >> 16: never above it (13421 / 2^27 < 10^-4)
+ * and at most 0.73 below, so one correction makes it exact. A 16 x 16
+ * multiply where fmt_uint subtracts 32-bit powers; the same digits. */
+static void fmt_fraction(char *out, uint32_t fraction)
+{
+    uint16_t high = (uint16_t)(((uint32_t)(uint16_t)(fraction >> 11) * 13421u) >> 16);
+    uint32_t low = fraction - (uint32_t)high * 10000u;
+    if (low >= 10000u) {
+        high++;
+        low -= 10000u;
+    }
+    fmt_4(out, high);
+    fmt_4(out + 4, (uint16_t)low);
+}
+
+/* A whole part below 10^4 without leading zeros (at least one digit). */
+static uint8_t fmt_small(char *out, uint16_t value)
+{
+    char digits[4];
+    fmt_4(digits, value);
+    uint8_t skip = 0;
+    while (skip < 3u && digits[skip] == '0') {
+        skip++;
+    }
+    const uint8_t count = (uint8_t)(4u - skip);
+    memcpy(out, digits + skip, count);
+    return count;
+}
+
 uint8_t proto_format_float(char *out, float v)
 {
     if (!(v > -FMT_LIMIT && v < FMT_LIMIT)) {
@@ -241,7 +290,9 @@ uint8_t proto_format_float(char *out, float v)
     /* The integer part and the fraction are exact in float; only scaling
      * the fraction rounds (by at most 4 in the eighth decimal). */
     uint32_t whole = (uint32_t)v;
-    const float scaled = (v - (float)whole) * (float)FMT_SCALE;
+    /* below 1 (a direction's components) v is its own fraction: two float
+     * operations fewer, the same bits */
+    const float scaled = (whole == 0u ? v : v - (float)whole) * (float)FMT_SCALE;
     uint32_t fraction = (uint32_t)scaled;
     if (scaled - (float)fraction >= 0.5f) { /* exact: no "+ 0.5f" rounding */
         fraction++;
@@ -253,10 +304,15 @@ uint8_t proto_format_float(char *out, float v)
     if (whole == 0 && fraction == 0) {
         len = 0; /* no "-0" */
     }
-    len = (uint8_t)(len + fmt_uint(out + len, whole, 1));
+    if (whole < 10000u) {
+        len = (uint8_t)(len + fmt_small(out + len, (uint16_t)whole));
+    } else {
+        len = (uint8_t)(len + fmt_uint(out + len, whole, 1));
+    }
     if (fraction != 0) {
         out[len++] = '.';
-        uint8_t digits = fmt_uint(out + len, fraction, FMT_DECIMALS);
+        fmt_fraction(out + len, fraction);
+        uint8_t digits = FMT_DECIMALS;
         while (out[len + digits - 1] == '0') {
             digits--; /* trailing zeros say nothing */
         }
