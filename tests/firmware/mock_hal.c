@@ -26,6 +26,8 @@ static struct {
     uint16_t uart_staged_len;
     uint16_t uart_tx_capacity;
     hal_uart_counters uart_counters;
+    const char *can_wait_script;    /* 'y'/'n' per hal_uart_rx_can_wait call */
+    unsigned can_wait_calls;
 
     uint32_t micros_now, micros_step;
     uint8_t board_flags;
@@ -195,7 +197,22 @@ void hal_uart_discard(void)
 bool hal_uart_rx_can_wait(uint16_t cycles)
 {
     (void)cycles;
+    mock.can_wait_calls++;
+    if (mock.can_wait_script != NULL && *mock.can_wait_script != '\0') {
+        return *mock.can_wait_script++ == 'y';
+    }
     return true;
+}
+
+void mock_hal_uart_can_wait_script(const char *answers)
+{
+    mock.can_wait_script = answers;
+    mock.can_wait_calls = 0;
+}
+
+unsigned mock_hal_uart_can_wait_calls(void)
+{
+    return mock.can_wait_calls;
 }
 
 uint16_t hal_uart_tx_free(void)

@@ -83,6 +83,11 @@ size_t mock_hal_uart_output_len(void);
 size_t mock_hal_uart_input_left(void);
 void mock_hal_uart_reset(void);
 void mock_hal_uart_set_tx_capacity(uint16_t capacity);
+/* hal_uart_rx_can_wait answers the script's characters in turn ('y' true,
+ * 'n' false), then true once it is used up (NULL: always true, the reset
+ * state); the string must outlive its use. */
+void mock_hal_uart_can_wait_script(const char *answers);
+unsigned mock_hal_uart_can_wait_calls(void);
 void mock_hal_uart_set_counters(const hal_uart_counters *counters);
 
 /* Actuators */

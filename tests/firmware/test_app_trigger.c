@@ -88,6 +88,50 @@ static void test_reply_staged_at_the_declared_field_m(void **state)
     check_trigger(PROTO_DATA_M);
 }
 
+/* The ring could wait for the law but not for the CTRL as well at the
+ * declared field: the law is worked out there, the CTRL staged at the next
+ * field, and the terminator only commits it. */
+static void test_reply_in_two_parts_when_the_ring_is_busy(void **state)
+{
+    (void)state;
+    start(PROTO_DATA_EA, 0);
+    mock_hal_uart_can_wait_script("yn" "y");
+    const size_t through = prefix_through(PROTO_DATA_EA);
+    const size_t next = prefix_through(PROTO_DATA_ER);
+    feed_and_run(k_data_doc, through);
+    assert_int_equal(fake_law.computes, 1);
+    assert_int_equal(hal_uart_tx_free(), 127u); /* the law only: nothing staged */
+    feed_and_run(k_data_doc + through, next - through);
+    assert_true(hal_uart_tx_free() < 127u);     /* staged at the next field */
+    assert_int_equal(mock_hal_uart_output_len(), 0);
+    assert_int_equal(mock_hal_uart_can_wait_calls(), 3u);
+    const size_t len = strlen(k_data_doc);
+    feed_and_run(k_data_doc + next, len - next);
+    assert_int_equal(mock_hal_uart_can_wait_calls(), 3u); /* nothing left to do early */
+    feed_and_run("", 1);
+    assert_int_equal(fake_law.computes, 1);
+    assert_int_equal(fake_law.accepts, 1);
+    assert_memory_equal(mock_hal_uart_output(), "CTRL,0,2,1,1,0,0,1", 19);
+}
+
+/* The ring could not wait at any field: all of the reply at the terminator,
+ * the same CTRL. */
+static void test_reply_at_the_terminator_when_the_ring_never_can_wait(void **state)
+{
+    (void)state;
+    start(PROTO_DATA_EA, 0);
+    mock_hal_uart_can_wait_script("nnnnnnnnnnnnnnnnnnnn");
+    const size_t len = strlen(k_data_doc);
+    feed_and_run(k_data_doc, len);
+    assert_int_equal(fake_law.computes, 0);
+    assert_int_equal(hal_uart_tx_free(), 127u);
+    assert_int_equal(mock_hal_uart_can_wait_calls(), PROTO_DATA_FIELDS - 1u - PROTO_DATA_EA);
+    feed_and_run("", 1);
+    assert_int_equal(fake_law.computes, 1);
+    assert_int_equal(fake_law.accepts, 1);
+    assert_memory_equal(mock_hal_uart_output(), "CTRL,0,2,1,1,0,0,1", 19);
+}
+
 static void test_ticks_run_the_inner_loop_and_drive_the_valves(void **state)
 {
     (void)state;
@@ -118,6 +162,8 @@ int main(void)
         cmocka_unit_test(test_reply_staged_at_the_declared_field_ex),
         cmocka_unit_test(test_reply_staged_at_the_declared_field_ea),
         cmocka_unit_test(test_reply_staged_at_the_declared_field_m),
+        cmocka_unit_test(test_reply_in_two_parts_when_the_ring_is_busy),
+        cmocka_unit_test(test_reply_at_the_terminator_when_the_ring_never_can_wait),
         cmocka_unit_test(test_ticks_run_the_inner_loop_and_drive_the_valves),
         cmocka_unit_test(test_no_tick_law_stops_the_timer),
     };
