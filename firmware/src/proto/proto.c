@@ -36,6 +36,8 @@ enum {
     FAST_CHECK,     /* a field that is checked, not converted: nothing to keep */
     FAST_INT,       /* integer digits into the mantissa */
     FAST_FRAC,      /* fraction digits into the mantissa */
+    FAST_SIGNED,    /* after a leading sign: the first digit */
+    FAST_EXP,       /* after e or E: the exponent's sign and digits */
 };
 
 /* INIT layout: 15 fixed fields before the stages, 4 per stage, payload. */
@@ -142,8 +144,14 @@ static void update_fast(proto_parser *p)
 {
     const uint8_t stage = p->num.stage;
     p->fast = FAST_OFF;
-    if (!PROTO_WITH_FAST_PATH || !p->plain_number || !(p->num.flags & NUM_F_DIGITS) ||
-        (stage != NS_INT && stage != NS_FRAC)) {
+    if (!PROTO_WITH_FAST_PATH || !p->plain_number || !(p->num.flags & NUM_F_DIGITS)) {
+        return;
+    }
+    if (stage == NS_EXP || stage == NS_EXP_SIGNED || stage == NS_EXP_DIGITS) {
+        p->fast = FAST_EXP;
+        return;
+    }
+    if (stage != NS_INT && stage != NS_FRAC) {
         return;
     }
     if (!converts_field(p)) {
@@ -425,38 +433,107 @@ static proto_event field_byte(proto_parser *p, uint8_t c)
     return PROTO_EV_NONE;
 }
 
+/* The comma after a complete number of a DATA (digits, and the exponent's
+ * digits if it has an exponent), as field_byte() would take it: the number
+ * checked or converted and stored, the next field started. Twenty of them
+ * end a DATA's fields: through field_byte() each took about 500 cycles
+ * (finish_field and start_field, their register saves and dispatch on the
+ * block kind). PROTO_EV_COUNT: not the case, use the grammar. */
+static proto_event fast_comma(proto_parser *p)
+{
+    if (p->block != PROTO_BLOCK_DATA || p->field >= PROTO_DATA_FIELDS) {
+        return PROTO_EV_COUNT;
+    }
+    p->length++;
+    if (p->convert) {
+        float value;
+        (void)proto_num_finish(&p->num, &value); /* complete: the caller checked */
+        p->msg.data.f[p->field] = value;
+    }
+    p->field_done = p->field++;
+    /* start_field() for a DATA field after T: a plain number */
+    p->convert = (p->fields_left & 1u) != 0u;
+    p->fields_left >>= 1;
+    proto_num_reset(&p->num);
+    p->plain_number = true;
+    p->fast = FAST_LEAD;
+    return PROTO_EV_FIELD;
+}
+
 /* The bytes most of a DATA is made of, each as the grammar would take it:
- * spaces before a number, its first digit, more digits, its dot, and the
- * comma after it. PROTO_EV_COUNT: not one of them, use the grammar. */
+ * spaces before a number, its sign, its first digit, more digits, its dot,
+ * its exponent (e, sign, digits). PROTO_EV_COUNT: not one of them (the
+ * comma after it among them), use the grammar. */
 static proto_event feed_fast(proto_parser *p, uint8_t byte)
 {
     const uint8_t fast = p->fast;
     const uint8_t digit = (uint8_t)(byte - '0');
     if (digit < 10u) {
         p->length++;
-        if (fast == FAST_LEAD) {
+        if (fast == FAST_LEAD || fast == FAST_SIGNED) {
             p->num.stage = NS_INT;
             p->num.flags |= NUM_F_DIGITS | NUM_F_CHARS;
             p->num.mantissa = digit;
             p->fast = converts_field(p) ? FAST_INT : FAST_CHECK;
+        } else if (fast == FAST_EXP) {
+            p->num.flags |= NUM_F_EXP_DIGITS;
+            if (p->num.exp_value < NUM_EXP_LIMIT) {
+                p->num.exp_value = (int16_t)(p->num.exp_value * 10 + digit);
+            }
+            p->num.stage = NS_EXP_DIGITS;
         } else if (fast != FAST_CHECK) {
             proto_num_take_digit(&p->num, digit, fast == FAST_FRAC);
         }
         return PROTO_EV_NONE;
     }
+    const bool sign = byte == '-' || byte == '+';
     if (fast == FAST_LEAD) {
-        if (byte != ' ') {
+        if (byte == ' ') {
+            p->length++;
+            return PROTO_EV_NONE;
+        }
+        if (!sign) {
             return PROTO_EV_COUNT;
         }
         p->length++;
+        p->num.flags |= byte == '-' ? NUM_F_CHARS | NUM_F_NEG : NUM_F_CHARS;
+        p->num.stage = NS_SIGNED;
+        p->fast = FAST_SIGNED;
         return PROTO_EV_NONE;
     }
+    if (fast == FAST_SIGNED) {
+        return PROTO_EV_COUNT; /* ".5" after a sign: the grammar */
+    }
+    if (fast == FAST_EXP) {
+        if (byte == ',' && p->num.stage == NS_EXP_DIGITS) {
+            return fast_comma(p);
+        }
+        if (!sign || p->num.stage != NS_EXP) {
+            return PROTO_EV_COUNT;
+        }
+        p->length++;
+        if (byte == '-') {
+            p->num.flags |= NUM_F_EXP_NEG;
+        }
+        p->num.stage = NS_EXP_SIGNED;
+        return PROTO_EV_NONE;
+    }
+    if (byte == ',') {
+        return fast_comma(p);
+    }
+    /* FAST_INT, FAST_FRAC, FAST_CHECK: digits seen, in NS_INT or NS_FRAC */
     if (byte == '.' && p->num.stage == NS_INT) {
         p->length++;
         p->num.stage = NS_FRAC;
         if (fast == FAST_INT) {
             p->fast = FAST_FRAC;
         }
+        return PROTO_EV_NONE;
+    }
+    if (byte == 'e' || byte == 'E') {
+        p->length++;
+        p->num.stage = NS_EXP;
+        p->fast = FAST_EXP;
         return PROTO_EV_NONE;
     }
     return PROTO_EV_COUNT;
