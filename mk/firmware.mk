@@ -94,6 +94,7 @@ TEST_SRCS_uart_rx := $(PROTO_SRCS)
 TEST_SRCS_uart_rx_8e1 := $(PROTO_SRCS)
 TEST_SRCS_proto := $(PROTO_SRCS)
 TEST_SRCS_proto_num := $(PROTO_SRCS)
+TEST_SRCS_proto_fast := $(PROTO_SRCS) tests/firmware/proto_slow.c
 TEST_SRCS_itg3200 := $(FW)/src/drivers/itg3200.c tests/firmware/mock_hal.c
 TEST_SRCS_lis331hh := $(FW)/src/drivers/lis331hh.c tests/firmware/mock_hal.c
 TEST_SRCS_vec3 := $(CONTROL_SRCS)
