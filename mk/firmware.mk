@@ -160,7 +160,7 @@ test-firmware: $(FW_TEST_BINS)
 FUZZ_TARGETS := proto app
 FUZZ_FLAGS := $(WARN) $(FW_INC) -O1 -g -fsanitize=fuzzer,address,undefined \
               -fno-sanitize-recover=all
-FUZZ_SRCS_proto := $(PROTO_SRCS)
+FUZZ_SRCS_proto := $(PROTO_SRCS) tests/firmware/proto_slow.c
 FUZZ_SRCS_app := $(filter-out $(FW)/src/hal/posix/main.c,$(FW_POSIX_SRCS))
 FUZZ_CFLAGS_app := -D_POSIX_C_SOURCE=200809L -DBOARD_BAUD=$(BAUD)UL
 FUZZ_BINS := $(addprefix $(BUILD)/fuzz/fuzz_,$(FUZZ_TARGETS))

@@ -11,6 +11,9 @@
 
 #include "proto/proto.h"
 
+void slow_init_parser(proto_parser *p);
+proto_event slow_feed(proto_parser *p, uint8_t byte);
+
 static const char k_good[] =
     "\nDATA,42.5,34.7,34.7,6.6092,0,.2224,9.8006,6378137,-968534.7,-6278974.4,"
     "-563074.4,1e-9,1e-9,409.9,-403.8,64.8,-28.1,0,0,0,0;";
@@ -26,10 +29,14 @@ static void check_state(const proto_parser *p)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    proto_parser p;
+    proto_parser p, slow;
     proto_init_parser(&p);
+    slow_init_parser(&slow);
     for (size_t i = 0; i < size; i++) {
         proto_event ev = proto_feed(&p, data[i]);
+        if (ev != slow_feed(&slow, data[i]) || p.error != slow.error || p.field != slow.field) {
+            abort(); /* the fast path took a byte otherwise than the grammar */
+        }
         if (ev == PROTO_EV_BLOCK && p.block == PROTO_BLOCK_INIT &&
             (p.msg.init.stages < 1 || p.msg.init.stages > PROTO_MAX_STAGES)) {
             abort();
