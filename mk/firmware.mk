@@ -18,8 +18,13 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # room (docs/control.md): no digit fast path in the parser, the reply worked
 # out at the terminator, a PD law, a 32 B TX ring (its stack needs the RAM),
 # and the cold flags on every file.
+# Neither application on the 168 has the line-rate code of the 328P (the
+# RX interrupt's assembly fast path, the fast path's signs, exponents and
+# commas, the multiply formatter: docs/protocol.md, "Line rate").
+AVR_DEFS_168_LINE_RATE := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROTO_WITH_FAST_FORMAT=0
+AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_168_LINE_RATE)
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
-                               -DBOARD_UART_TX_RING=32u
+                               -DBOARD_UART_TX_RING=32u $(AVR_DEFS_168_LINE_RATE)
 AVR_HOT_launcher_atmega168 := none   # a pattern no file matches
 FW_AVR_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/avr/*.c)
 FW_POSIX_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/posix/*.c)
@@ -123,13 +128,18 @@ FW_TESTS := $(patsubst tests/firmware/test_%.c,%,$(wildcard tests/firmware/test_
 FW_TEST_BINS := $(addprefix $(TEST_DIR)/test_,$(FW_TESTS))
 # Tests built again with a target's switches (the ATmega168 launcher's,
 # AVR_DEFS_launcher_atmega168): the same checks hold for the code it runs.
-FW_TEST_VARIANTS := proto_nofast proto_num_nofast app_late_reply
+FW_TEST_VARIANTS := proto_nofast proto_num_nofast app_late_reply proto_fast_168 proto_num_168
 TEST_OF_proto_nofast := proto
 TEST_DEFS_proto_nofast := -DPROTO_WITH_FAST_PATH=0
 TEST_OF_proto_num_nofast := proto_num
 TEST_DEFS_proto_num_nofast := -DPROTO_WITH_FAST_PATH=0
 TEST_OF_app_late_reply := app
 TEST_DEFS_app_late_reply := -DAPP_WITH_EARLY_REPLY=0
+# The 168 guidance's parser and formatter (AVR_DEFS_168_LINE_RATE).
+TEST_OF_proto_fast_168 := proto_fast
+TEST_DEFS_proto_fast_168 := -DPROTO_WITH_FAST_FIELDS=0
+TEST_OF_proto_num_168 := proto_num
+TEST_DEFS_proto_num_168 := -DPROTO_WITH_FAST_FORMAT=0
 FW_TEST_BINS += $(addprefix $(TEST_DIR)/variant_,$(FW_TEST_VARIANTS))
 
 .SECONDEXPANSION:

@@ -26,6 +26,12 @@ enum { ST_SEEK = 0, ST_FIELD };
 #ifndef PROTO_WITH_FAST_PATH
 #define PROTO_WITH_FAST_PATH 1
 #endif
+/* 1: the fast path also takes a number's sign, its exponent and the comma
+ * after it in a DATA (what 500000 baud needs, docs/protocol.md "Line
+ * rate"); 0: those through the grammar, about 550 B less flash. */
+#ifndef PROTO_WITH_FAST_FIELDS
+#define PROTO_WITH_FAST_FIELDS 1
+#endif
 
 /* How proto_feed takes a digit without the number grammar: most bytes of a
  * DATA are digits after a number's first one, and the grammar would only
@@ -147,7 +153,8 @@ static void update_fast(proto_parser *p)
     if (!PROTO_WITH_FAST_PATH || !p->plain_number || !(p->num.flags & NUM_F_DIGITS)) {
         return;
     }
-    if (stage == NS_EXP || stage == NS_EXP_SIGNED || stage == NS_EXP_DIGITS) {
+    if (PROTO_WITH_FAST_FIELDS &&
+        (stage == NS_EXP || stage == NS_EXP_SIGNED || stage == NS_EXP_DIGITS)) {
         p->fast = FAST_EXP;
         return;
     }
@@ -470,12 +477,12 @@ static proto_event feed_fast(proto_parser *p, uint8_t byte)
     const uint8_t digit = (uint8_t)(byte - '0');
     if (digit < 10u) {
         p->length++;
-        if (fast == FAST_LEAD || fast == FAST_SIGNED) {
+        if (fast == FAST_LEAD || (PROTO_WITH_FAST_FIELDS && fast == FAST_SIGNED)) {
             p->num.stage = NS_INT;
             p->num.flags |= NUM_F_DIGITS | NUM_F_CHARS;
             p->num.mantissa = digit;
             p->fast = converts_field(p) ? FAST_INT : FAST_CHECK;
-        } else if (fast == FAST_EXP) {
+        } else if (PROTO_WITH_FAST_FIELDS && fast == FAST_EXP) {
             p->num.flags |= NUM_F_EXP_DIGITS;
             if (p->num.exp_value < NUM_EXP_LIMIT) {
                 p->num.exp_value = (int16_t)(p->num.exp_value * 10 + digit);
@@ -492,7 +499,7 @@ static proto_event feed_fast(proto_parser *p, uint8_t byte)
             p->length++;
             return PROTO_EV_NONE;
         }
-        if (!sign) {
+        if (!PROTO_WITH_FAST_FIELDS || !sign) {
             return PROTO_EV_COUNT;
         }
         p->length++;
@@ -501,10 +508,10 @@ static proto_event feed_fast(proto_parser *p, uint8_t byte)
         p->fast = FAST_SIGNED;
         return PROTO_EV_NONE;
     }
-    if (fast == FAST_SIGNED) {
+    if (PROTO_WITH_FAST_FIELDS && fast == FAST_SIGNED) {
         return PROTO_EV_COUNT; /* ".5" after a sign: the grammar */
     }
-    if (fast == FAST_EXP) {
+    if (PROTO_WITH_FAST_FIELDS && fast == FAST_EXP) {
         if (byte == ',' && p->num.stage == NS_EXP_DIGITS) {
             return fast_comma(p);
         }
@@ -518,7 +525,7 @@ static proto_event feed_fast(proto_parser *p, uint8_t byte)
         p->num.stage = NS_EXP_SIGNED;
         return PROTO_EV_NONE;
     }
-    if (byte == ',') {
+    if (PROTO_WITH_FAST_FIELDS && byte == ',') {
         return fast_comma(p);
     }
     /* FAST_INT, FAST_FRAC, FAST_CHECK: digits seen, in NS_INT or NS_FRAC */
@@ -530,7 +537,7 @@ static proto_event feed_fast(proto_parser *p, uint8_t byte)
         }
         return PROTO_EV_NONE;
     }
-    if (byte == 'e' || byte == 'E') {
+    if (PROTO_WITH_FAST_FIELDS && (byte == 'e' || byte == 'E')) {
         p->length++;
         p->num.stage = NS_EXP;
         p->fast = FAST_EXP;

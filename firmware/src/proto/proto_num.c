@@ -199,6 +199,13 @@ bool proto_parse_float(const char *text, float *out)
 
 /* ---- formatting ------------------------------------------------------- */
 
+/* 1: digits by 8- and 16-bit multiplies (fmt_fraction, fmt_small), about
+ * 2,800 cycles less a CTRL; 0: by subtracting 32-bit powers of ten
+ * (fmt_uint), about 300 B less flash. The same text either way. */
+#ifndef PROTO_WITH_FAST_FORMAT
+#define PROTO_WITH_FAST_FORMAT 1
+#endif
+
 #define FMT_DECIMALS 8u
 #define FMT_SCALE 100000000u   /* 10^FMT_DECIMALS */
 #define FMT_LIMIT 1e9f
@@ -292,7 +299,8 @@ uint8_t proto_format_float(char *out, float v)
     uint32_t whole = (uint32_t)v;
     /* below 1 (a direction's components) v is its own fraction: two float
      * operations fewer, the same bits */
-    const float scaled = (whole == 0u ? v : v - (float)whole) * (float)FMT_SCALE;
+    const float scaled =
+        (PROTO_WITH_FAST_FORMAT && whole == 0u ? v : v - (float)whole) * (float)FMT_SCALE;
     uint32_t fraction = (uint32_t)scaled;
     if (scaled - (float)fraction >= 0.5f) { /* exact: no "+ 0.5f" rounding */
         fraction++;
@@ -304,15 +312,19 @@ uint8_t proto_format_float(char *out, float v)
     if (whole == 0 && fraction == 0) {
         len = 0; /* no "-0" */
     }
-    if (whole < 10000u) {
+    if (PROTO_WITH_FAST_FORMAT && whole < 10000u) {
         len = (uint8_t)(len + fmt_small(out + len, (uint16_t)whole));
     } else {
         len = (uint8_t)(len + fmt_uint(out + len, whole, 1));
     }
     if (fraction != 0) {
         out[len++] = '.';
-        fmt_fraction(out + len, fraction);
         uint8_t digits = FMT_DECIMALS;
+        if (PROTO_WITH_FAST_FORMAT) {
+            fmt_fraction(out + len, fraction);
+        } else {
+            digits = fmt_uint(out + len, fraction, FMT_DECIMALS);
+        }
         while (out[len + digits - 1] == '0') {
             digits--; /* trailing zeros say nothing */
         }
