@@ -58,6 +58,16 @@
  * later, but no block is lost. */
 #define APP_LAW_CYCLES 20000u
 #define APP_WRITE_CYCLES 15000u
+/* A DATA whose time stamp ends while the RX ring could not wait this long
+ * (at 1000000 baud: 65 bytes or more waiting) finds the board too far
+ * behind to parse it at the line rate, let alone answer it: it is skipped
+ * (proto_skip_block), which costs about half of parsing it, so that the next
+ * one starts with the ring drained. Without this, a line faster than the
+ * board overruns the ring in every block and none is answered. */
+#ifndef APP_WITH_BUSY_SKIP
+#define APP_WITH_BUSY_SKIP 1
+#endif
+#define APP_BEHIND_CYCLES 6000u
 
 enum {
     APP_SENSOR_GYRO_FAILED = 0x01u,
@@ -425,6 +435,9 @@ static void app_handle_byte(uint8_t byte)
                 s_app.reply.staged = false;
                 s_app.reply.computed = false;
                 s_app.reply.unstageable = false;
+                if (APP_WITH_BUSY_SKIP && !hal_uart_rx_can_wait(APP_BEHIND_CYCLES)) {
+                    proto_skip_block(&s_app.parser);
+                }
             } else if (APP_WITH_EARLY_REPLY &&
                        s_app.parser.field_done >= law_last_data_field()) {
                 app_early_reply();

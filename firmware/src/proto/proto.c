@@ -353,6 +353,17 @@ static proto_event drop_block(proto_parser *p, proto_error why)
     return PROTO_EV_DROPPED;
 }
 
+void proto_skip_block(proto_parser *p)
+{
+    if (p->state != ST_FIELD) {
+        return;
+    }
+    p->counters.blocks_skipped++;
+    p->state = ST_SEEK;
+    p->fast = FAST_OFF;
+    p->window = 0;
+}
+
 static proto_event accept_block(proto_parser *p)
 {
     p->counters.blocks_ok++;

@@ -106,6 +106,7 @@ typedef struct {
     uint16_t blocks_ok;
     uint16_t dropped[PROTO_ERR_COUNT];  /* by reason; [0] unused */
     uint16_t bytes_skipped;             /* outside any block */
+    uint16_t blocks_skipped;            /* by proto_skip_block (not in DIAG) */
 } proto_counters;
 
 /* Number being converted: a few bytes of state, no text kept. */
@@ -158,6 +159,12 @@ proto_event proto_feed(proto_parser *p, uint8_t byte);
 #define PROTO_FIELD(index) ((uint32_t)1u << (index))
 #define PROTO_DATA_ALL (PROTO_FIELD(PROTO_DATA_FIELDS) - 1u)
 void proto_set_data_fields(proto_parser *p, uint32_t mask);
+/* Gives up the block being read (counted in blocks_skipped, not as an
+ * error): its remaining bytes are skipped like any text between blocks and
+ * the parser resynchronises at the next header. For a shell that is too far
+ * behind the line to answer the block: skipping costs a fraction of parsing.
+ * Nothing happens between blocks. */
+void proto_skip_block(proto_parser *p);
 
 /* Writing. A sink takes one byte; false means it had no room (the writer
  * stops and returns false). */
