@@ -20,10 +20,10 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # and the cold flags on every file.
 # Neither application on the 168 has the line-rate code of the 328P (the
 # RX interrupt's assembly fast path, the fast path's signs, exponents and
-# commas, the multiply formatter, the busy skip: docs/protocol.md, "Line
-# rate").
+# commas, the multiply formatter, the busy skip, the bytes a run at a time:
+# docs/protocol.md, "Line rate").
 AVR_DEFS_168_LINE_RATE := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROTO_WITH_FAST_FORMAT=0 \
-                          -DAPP_WITH_BUSY_SKIP=0
+                          -DAPP_WITH_BUSY_SKIP=0 -DAPP_WITH_RUNS=0
 AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_168_LINE_RATE)
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
                                -DBOARD_UART_TX_RING=32u $(AVR_DEFS_168_LINE_RATE)

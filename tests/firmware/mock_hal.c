@@ -167,6 +167,20 @@ int16_t hal_uart_read(void)
     return (uint8_t)mock.uart_in[mock.uart_in_pos++];
 }
 
+/* Runs of at most 7 bytes: the shell must cope with short pieces. */
+uint8_t hal_uart_rx_peek(const uint8_t **bytes)
+{
+    const size_t left = mock.uart_in_len - mock.uart_in_pos;
+    *bytes = (const uint8_t *)&mock.uart_in[mock.uart_in_pos];
+    return (uint8_t)(left < 7u ? left : 7u);
+}
+
+void hal_uart_rx_take(uint8_t n)
+{
+    assert_true(mock.uart_in_pos + n <= mock.uart_in_len);
+    mock.uart_in_pos += n;
+}
+
 bool hal_uart_stage(uint8_t byte)
 {
     if (mock.uart_staged_len >= mock.uart_tx_capacity) {

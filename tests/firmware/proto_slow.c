@@ -7,4 +7,6 @@
 #define proto_feed slow_feed
 #define proto_write_ctrl slow_write_ctrl
 #define proto_write_fields slow_write_fields
+#define proto_skip_block slow_skip_block
+#define proto_feed_run slow_feed_run
 #include "proto/proto.c"

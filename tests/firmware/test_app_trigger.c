@@ -95,7 +95,7 @@ static void test_reply_in_two_parts_when_the_ring_is_busy(void **state)
 {
     (void)state;
     start(PROTO_DATA_EA, 0);
-    mock_hal_uart_can_wait_script("yn" "y");
+    mock_hal_uart_can_wait_script("y" "yn" "y"); /* at T: not behind */
     const size_t through = prefix_through(PROTO_DATA_EA);
     const size_t next = prefix_through(PROTO_DATA_ER);
     feed_and_run(k_data_doc, through);
@@ -104,10 +104,10 @@ static void test_reply_in_two_parts_when_the_ring_is_busy(void **state)
     feed_and_run(k_data_doc + through, next - through);
     assert_true(hal_uart_tx_free() < 127u);     /* staged at the next field */
     assert_int_equal(mock_hal_uart_output_len(), 0);
-    assert_int_equal(mock_hal_uart_can_wait_calls(), 3u);
+    assert_int_equal(mock_hal_uart_can_wait_calls(), 4u);
     const size_t len = strlen(k_data_doc);
     feed_and_run(k_data_doc + next, len - next);
-    assert_int_equal(mock_hal_uart_can_wait_calls(), 3u); /* nothing left to do early */
+    assert_int_equal(mock_hal_uart_can_wait_calls(), 4u); /* nothing left to do early */
     feed_and_run("", 1);
     assert_int_equal(fake_law.computes, 1);
     assert_int_equal(fake_law.accepts, 1);
@@ -120,12 +120,33 @@ static void test_reply_at_the_terminator_when_the_ring_never_can_wait(void **sta
 {
     (void)state;
     start(PROTO_DATA_EA, 0);
-    mock_hal_uart_can_wait_script("nnnnnnnnnnnnnnnnnnnn");
+    mock_hal_uart_can_wait_script("y" "nnnnnnnnnnnnnnnnnnnn"); /* at T: not behind */
     const size_t len = strlen(k_data_doc);
     feed_and_run(k_data_doc, len);
     assert_int_equal(fake_law.computes, 0);
     assert_int_equal(hal_uart_tx_free(), 127u);
-    assert_int_equal(mock_hal_uart_can_wait_calls(), PROTO_DATA_FIELDS - 1u - PROTO_DATA_EA);
+    assert_int_equal(mock_hal_uart_can_wait_calls(), 1u + PROTO_DATA_FIELDS - 1u - PROTO_DATA_EA);
+    feed_and_run("", 1);
+    assert_int_equal(fake_law.computes, 1);
+    assert_int_equal(fake_law.accepts, 1);
+    assert_memory_equal(mock_hal_uart_output(), "CTRL,0,2,1,1,0,0,1", 19);
+}
+
+/* Far behind the line when a DATA's time stamp ends: that block is skipped
+ * (no law, no CTRL, counted), the next one is answered. */
+static void test_block_skipped_when_far_behind(void **state)
+{
+    (void)state;
+    start(PROTO_DATA_EA, 0);
+    mock_hal_uart_can_wait_script("n");
+    const size_t len = strlen(k_data_doc);
+    feed_and_run(k_data_doc, len);
+    feed_and_run("", 1);
+    assert_int_equal(fake_law.computes, 0);
+    assert_int_equal(fake_law.accepts, 0);
+    assert_int_equal(mock_hal_uart_output_len(), 0);
+    assert_int_equal(mock_hal_uart_can_wait_calls(), 1u); /* nothing asked after the skip */
+    feed_and_run(k_data_doc, len);
     feed_and_run("", 1);
     assert_int_equal(fake_law.computes, 1);
     assert_int_equal(fake_law.accepts, 1);
@@ -164,6 +185,7 @@ int main(void)
         cmocka_unit_test(test_reply_staged_at_the_declared_field_m),
         cmocka_unit_test(test_reply_in_two_parts_when_the_ring_is_busy),
         cmocka_unit_test(test_reply_at_the_terminator_when_the_ring_never_can_wait),
+        cmocka_unit_test(test_block_skipped_when_far_behind),
         cmocka_unit_test(test_ticks_run_the_inner_loop_and_drive_the_valves),
         cmocka_unit_test(test_no_tick_law_stops_the_timer),
     };

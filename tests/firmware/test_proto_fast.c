@@ -4,7 +4,9 @@
  * every byte both must return the same event with the same block, field,
  * error and counters, and the same values (bit for bit) for every field
  * either converted. The inputs are DATA blocks like the transcript's, cut,
- * mutated with the characters numbers are made of, and with random masks. */
+ * mutated with the characters numbers are made of, and with random masks.
+ * A third parser takes them through proto_feed_run in pieces of random
+ * length and must end each piece as proto_feed would stand at that byte. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -66,17 +68,56 @@ static void expect_same(const proto_parser *fast, const proto_parser *slow, prot
     }
 }
 
+/* proto_feed_run's parser against proto_feed's, at the byte where a run
+ * ended. */
+static void expect_same_run(const proto_parser *run, const proto_parser *fast, size_t at)
+{
+    if (run->state != fast->state || run->fast != fast->fast || run->length != fast->length ||
+        run->field != fast->field || run->num.mantissa != fast->num.mantissa ||
+        run->num.exp10 != fast->num.exp10 || run->num.flags != fast->num.flags ||
+        run->num.stage != fast->num.stage) {
+        fail_msg("byte %zu: proto_feed_run left another state than proto_feed", at);
+    }
+    assert_memory_equal(&run->counters, &fast->counters, sizeof run->counters);
+    assert_memory_equal(run->msg.data.f, fast->msg.data.f, sizeof run->msg.data.f);
+}
+
+static uint32_t s_chunk_seed = 99u;
+
 static void run_both(const uint8_t *text, size_t len, uint32_t mask)
 {
-    proto_parser fast, slow;
+    proto_parser fast, slow, run;
     proto_init_parser(&fast);
     slow_init_parser(&slow);
+    proto_init_parser(&run);
     proto_set_data_fields(&fast, mask);
     slow_set_data_fields(&slow, mask);
+    proto_set_data_fields(&run, mask);
+    size_t run_end = 0;          /* the run covers bytes up to run_end - 1 */
+    proto_event run_event = PROTO_EV_NONE;
     for (size_t i = 0; i < len; i++) {
+        if (i == run_end) {
+            size_t chunk = 1u + next_random(&s_chunk_seed) % 40u;
+            if (chunk > len - i) {
+                chunk = len - i;
+            }
+            const uint8_t used = proto_feed_run(&run, text + i, (uint8_t)chunk, &run_event);
+            assert_true(used >= 1u && used <= chunk);
+            assert_true(run_event != PROTO_EV_NONE || used == chunk);
+            run_end = i + used;
+        }
         const proto_event ef = proto_feed(&fast, text[i]);
         const proto_event es = slow_feed(&slow, text[i]);
         expect_same(&fast, &slow, ef, es, i);
+        if (i + 1u == run_end) {
+            if (ef != run_event) {
+                fail_msg("byte %zu: proto_feed_run ended on event %d, proto_feed gave %d", i,
+                         run_event, ef);
+            }
+            expect_same_run(&run, &fast, i);
+        } else if (ef != PROTO_EV_NONE) {
+            fail_msg("byte %zu: event %d inside a run of proto_feed_run", i, ef);
+        }
     }
 }
 
@@ -94,6 +135,38 @@ static void test_samples_agree(void **state)
         }
     }
     run_both((const uint8_t *)k_data_doc, sizeof k_data_doc, PROTO_DATA_ALL);
+}
+
+/* A block that reaches PROTO_BLOCK_MAX inside a run of digits, in a
+ * checked field, a converted integer and a converted fraction: dropped as
+ * too long at the same byte, then the next block read. */
+static void test_too_long_inside_a_digit_run_agrees(void **state)
+{
+    (void)state;
+    static const char *const k_prefix[] = {"DATA,1,", "DATA,1,", "DATA,1,2."};
+    static const uint32_t k_mask[] = {0u, PROTO_DATA_ALL, PROTO_DATA_ALL};
+    for (size_t c = 0; c < 3; c++) {
+        for (size_t shift = 0; shift < 45; shift++) {
+            uint8_t text[1200];
+            size_t len = 0;
+            for (size_t i = 0; i < shift; i++) {
+                text[len++] = ' ';
+            }
+            const size_t n = strlen(k_prefix[c]);
+            memcpy(text + len, k_prefix[c], n);
+            len += n;
+            while (len < 700) {
+                text[len] = (uint8_t)('0' + len % 10u);
+                len++;
+            }
+            text[len++] = '\n';
+            const size_t doc = strlen(k_data_samples[1]);
+            memcpy(text + len, k_data_samples[1], doc);
+            len += doc;
+            text[len++] = '\0';
+            run_both(text, len, k_mask[c]);
+        }
+    }
 }
 
 /* Mutated: characters replaced, inserted or deleted among those numbers,
@@ -134,6 +207,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_samples_agree),
+        cmocka_unit_test(test_too_long_inside_a_digit_run_agrees),
         cmocka_unit_test(test_mutations_agree),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

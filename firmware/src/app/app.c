@@ -64,6 +64,11 @@
  * (proto_skip_block), which costs about half of parsing it, so that the next
  * one starts with the ring drained. Without this, a line faster than the
  * board overruns the ring in every block and none is answered. */
+/* 1: bytes to the parser a run at a time (hal_uart_rx_peek, proto_feed_run);
+ * 0: one at a time (hal_uart_read, proto_feed), the smaller image. */
+#ifndef APP_WITH_RUNS
+#define APP_WITH_RUNS 1
+#endif
 #ifndef APP_WITH_BUSY_SKIP
 #define APP_WITH_BUSY_SKIP 1
 #endif
@@ -426,9 +431,9 @@ static void app_on_block(proto_block block)
     }
 }
 
-static void app_handle_byte(uint8_t byte)
+static void app_handle_event(proto_event event)
 {
-    switch (proto_feed(&s_app.parser, byte)) {
+    switch (event) {
     case PROTO_EV_FIELD:
         if (s_app.parser.block == PROTO_BLOCK_DATA) {
             if (s_app.parser.field_done == 0) {
@@ -507,12 +512,32 @@ void app_poll(void)
 {
     hal_watchdog_kick();
     app_run_ticks();
+#if APP_WITH_RUNS
+    /* The bytes a run at a time (proto_feed_run), up to an event each. */
+    for (uint8_t n = 0; n < APP_BYTES_PER_POLL;) {
+        const uint8_t *bytes;
+        uint8_t count = hal_uart_rx_peek(&bytes);
+        if (count == 0u) {
+            hal_idle(APP_IDLE_US);
+            return;
+        }
+        if (count > (uint8_t)(APP_BYTES_PER_POLL - n)) {
+            count = (uint8_t)(APP_BYTES_PER_POLL - n);
+        }
+        proto_event event;
+        const uint8_t used = proto_feed_run(&s_app.parser, bytes, count, &event);
+        hal_uart_rx_take(used);
+        n = (uint8_t)(n + used);
+        app_handle_event(event);
+    }
+#else
     for (uint8_t n = 0; n < APP_BYTES_PER_POLL; n++) {
         int16_t c = hal_uart_read();
         if (c < 0) {
             hal_idle(APP_IDLE_US);
             return;
         }
-        app_handle_byte((uint8_t)c);
+        app_handle_event(proto_feed(&s_app.parser, (uint8_t)c));
     }
+#endif
 }

@@ -53,6 +53,13 @@ void hal_tick_done(void);
  * too, so its block is dropped the same way. */
 #define HAL_UART_LOST 0xFFu
 int16_t hal_uart_read(void);
+/* The received bytes in one piece: *bytes points at the oldest, the count
+ * (0 when none) runs up to the newest or the ring's end, whichever is
+ * first. They stay in the ring until hal_uart_rx_take(n) hands the first n
+ * back (n at most the count). The same bytes hal_uart_read() would give, a
+ * run at a time: the parser then takes digits without a call per byte. */
+uint8_t hal_uart_rx_peek(const uint8_t **bytes);
+void hal_uart_rx_take(uint8_t n);
 /* Whether the main loop may be busy for `cycles` CPU cycles without the RX
  * ring overflowing: the bytes the line brings meanwhile (less the RX
  * interrupt's own share of the CPU) fit beside those already waiting. */

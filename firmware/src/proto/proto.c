@@ -571,6 +571,67 @@ proto_event proto_feed(proto_parser *p, uint8_t byte)
     return seek(p, byte);
 }
 
+/* Digits from bytes[i] on, as feed_fast() would take them one by one in a
+ * checked, integer or fraction field; returns the index of the first byte
+ * it did not take. Bounded by n and by the block's length limit (each byte
+ * of the fast path needs length < PROTO_BLOCK_MAX - 1 before it). */
+static uint8_t digit_run(proto_parser *p, const uint8_t *bytes, uint8_t i, uint8_t n)
+{
+    const uint16_t room = (uint16_t)(PROTO_BLOCK_MAX - 1u - p->length);
+    const uint8_t end = (uint16_t)(n - i) > room ? (uint8_t)(i + room) : n;
+    const uint8_t start = i;
+    const uint8_t fast = p->fast;
+    if (fast == FAST_CHECK) {
+        while (i < end && (uint8_t)(bytes[i] - '0') < 10u) {
+            i++;
+        }
+    } else {
+        /* FAST_INT or FAST_FRAC: proto_num_take_digit on locals */
+        uint32_t mantissa = p->num.mantissa;
+        int16_t exp10 = p->num.exp10;
+        const bool fraction = fast == FAST_FRAC;
+        uint8_t digit;
+        while (i < end && (digit = (uint8_t)(bytes[i] - '0')) < 10u) {
+            if (mantissa < NUM_MANTISSA_LIMIT) {
+                mantissa = (mantissa << 3) + (mantissa << 1) + digit; /* no library multiply */
+                if (fraction) {
+                    exp10--;
+                }
+            } else if (!fraction) {
+                exp10++;
+            }
+            i++;
+        }
+        p->num.mantissa = mantissa;
+        p->num.exp10 = exp10;
+    }
+    p->length = (uint16_t)(p->length + (uint8_t)(i - start));
+    return i;
+}
+
+uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_event *event)
+{
+    uint8_t i = 0;
+    while (i < n) {
+        const uint8_t fast = p->fast;
+        if (PROTO_WITH_FAST_PATH &&
+            (fast == FAST_CHECK || fast == FAST_INT || fast == FAST_FRAC) &&
+            p->length < PROTO_BLOCK_MAX - 1u) {
+            i = digit_run(p, bytes, i, n);
+            if (i >= n) {
+                break;
+            }
+        }
+        const proto_event ev = proto_feed(p, bytes[i++]);
+        if (ev != PROTO_EV_NONE) {
+            *event = ev;
+            return i;
+        }
+    }
+    *event = PROTO_EV_NONE;
+    return i;
+}
+
 /* ---- writing -------------------------------------------------------------- */
 
 static bool put_text(proto_sink sink, void *ctx, const char *s, uint16_t *count)

@@ -149,6 +149,12 @@ typedef struct {
 /* Resets everything, and converts every DATA field again. */
 void proto_init_parser(proto_parser *p);
 proto_event proto_feed(proto_parser *p, uint8_t byte);
+/* proto_feed() over bytes[0..n-1], stopping after the first byte that gives
+ * an event (in *event; PROTO_EV_NONE when all n gave none). Returns how
+ * many bytes it took. The same events and state as proto_feed() byte by
+ * byte; runs of digits are taken in a loop that keeps the number in
+ * registers (at 1000000 baud there are about 100 cycles a byte left). */
+uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_event *event);
 
 /* Which DATA fields are converted to float, one bit per PROTO_DATA_* index.
  * A field outside the mask is still checked as a number (a bad one drops the

@@ -222,6 +222,21 @@ int16_t hal_uart_read(void)
     return byte;
 }
 
+uint8_t hal_uart_rx_peek(const uint8_t **bytes)
+{
+    const uint8_t tail = uart_rx.tail;
+    const uint8_t head = uart_rx.head;
+    HAL_AVR_BARRIER(); /* the bytes are read only after head said they are there */
+    *bytes = &uart_rx.storage[tail];
+    return head >= tail ? (uint8_t)(head - tail) : (uint8_t)(BOARD_UART_RX_RING - tail);
+}
+
+void hal_uart_rx_take(uint8_t n)
+{
+    HAL_AVR_BARRIER(); /* and their slots handed back only after */
+    uart_rx.tail = (uint8_t)((uart_rx.tail + n) & UART_RX_MASK);
+}
+
 bool hal_uart_stage(uint8_t byte)
 {
     if (ring_stage(&uart_tx, byte)) {

@@ -236,6 +236,21 @@ int16_t hal_uart_read(void)
     return ring_get(&hal.rx);
 }
 
+uint8_t hal_uart_rx_peek(const uint8_t **bytes)
+{
+    if (ring_count(&hal.rx) == 0u) {
+        posix_fill_rx();
+    }
+    const uint8_t tail = hal.rx.tail, head = hal.rx.head;
+    *bytes = &hal.rx.buf[tail];
+    return head >= tail ? (uint8_t)(head - tail) : (uint8_t)(hal.rx.mask + 1u - tail);
+}
+
+void hal_uart_rx_take(uint8_t n)
+{
+    hal.rx.tail = (uint8_t)((hal.rx.tail + n) & hal.rx.mask);
+}
+
 bool hal_uart_stage(uint8_t byte)
 {
     if (ring_stage(&hal.tx, byte)) {
