@@ -44,7 +44,7 @@ def main() -> None:
     build()
     lines = TRANSCRIPT.read_text().splitlines()
     init, data = lines[0].encode(), [l.encode() for l in lines[1:1 + args.blocks]]
-    per_byte: dict[str, list[float]] = {"A": [], "G": []}
+    per_byte: dict[str, list[float]] = {"A": [], "G": [], "R": []}
     direction, writer, formatter = [], [], []
     with LockstepBoard(BoardConfig(elf=ELF)) as board:
         timed(board, "I", init)
@@ -60,7 +60,8 @@ def main() -> None:
     print(f"{len(data)} DATA blocks of the transcript, {statistics.mean(len(b) + 1 for b in data):.0f} B "
           f"each, ATmega328P at 16 MHz (bracket itself: {bracket} cycles)")
     for mode, name in (("A", "proto_feed, every field converted"),
-                       ("G", "proto_feed, guidance field mask ")):
+                       ("G", "proto_feed, guidance field mask "),
+                       ("R", "proto_feed_run, guidance mask   ")):
         vals = per_byte[mode]
         print(f"  {name}: median {statistics.median(vals):6.1f} cycles/byte, "
               f"max {max(vals):6.1f}")

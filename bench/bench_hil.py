@@ -65,8 +65,10 @@ def diag_counts(board: LockstepBoard, app: str) -> str:
     if app != "guidance":
         return "(no DIAG in this application)"
     diag, _ = board.exchange(b"DIAG\0")
-    fields = diag.decode(errors="replace").split(",")
-    return f"DIAG dropped={fields[3]} rx_overruns={fields[9]}"
+    fields = diag.decode(errors="replace").rstrip("\0").split(",")
+    if fields[0] != "DIAG" or len(fields) < 16:
+        return "(DIAG not answered either)"
+    return f"DIAG dropped={fields[3]} rx_overruns={fields[9]} inits={fields[15]}"
 
 
 def blocks_of_transcript() -> tuple[bytes, list[bytes]]:

@@ -11,6 +11,8 @@
  *   E  an empty loop over the bytes (the loop's own cost, to subtract)
  *   A  proto_feed over the bytes, every DATA field converted
  *   G  proto_feed with the guidance's field mask (M, Mt, Mf, eX, eY, eZ, eA)
+ *   R  proto_feed_run in pieces of up to 64 bytes, the guidance's mask (as
+ *      the shell's main loop feeds it from the RX ring)
  *   I  parse an INIT untimed and keep its guidance parameters
  *   D  parse a DATA untimed, then time guidance_direction
  *   W  parse a DATA untimed, then time proto_write_ctrl into RAM
@@ -74,6 +76,17 @@ static void feed_all(const uint8_t *text, uint16_t n)
     (void)proto_feed(&s_parser, 0u);
 }
 
+static void feed_runs(const uint8_t *text, uint16_t n)
+{
+    uint16_t i = 0;
+    while (i < n) {
+        const uint8_t piece = (uint8_t)(n - i > 64u ? 64u : n - i);
+        proto_event ev;
+        i = (uint16_t)(i + proto_feed_run(&s_parser, text + i, piece, &ev));
+    }
+    (void)proto_feed(&s_parser, 0u);
+}
+
 static void set_guidance_fields(void)
 {
 #ifdef PROTO_DATA_ALL
@@ -106,6 +119,12 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         set_guidance_fields();
         uart_put('S');
         feed_all(text, n);
+        uart_put(0);
+        break;
+    case 'R':
+        set_guidance_fields();
+        uart_put('S');
+        feed_runs(text, n);
         uart_put(0);
         break;
     case 'I':

@@ -73,6 +73,7 @@ static void expect_same(const proto_parser *fast, const proto_parser *slow, prot
 static void expect_same_run(const proto_parser *run, const proto_parser *fast, size_t at)
 {
     if (run->state != fast->state || run->fast != fast->fast || run->length != fast->length ||
+        run->window != fast->window ||
         run->field != fast->field || run->num.mantissa != fast->num.mantissa ||
         run->num.exp10 != fast->num.exp10 || run->num.flags != fast->num.flags ||
         run->num.stage != fast->num.stage) {

@@ -72,7 +72,7 @@
 #ifndef APP_WITH_BUSY_SKIP
 #define APP_WITH_BUSY_SKIP 1
 #endif
-#define APP_BEHIND_CYCLES 6000u
+#define APP_BEHIND_CYCLES 2000u
 
 enum {
     APP_SENSOR_GYRO_FAILED = 0x01u,

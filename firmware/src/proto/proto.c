@@ -609,10 +609,36 @@ static uint8_t digit_run(proto_parser *p, const uint8_t *bytes, uint8_t i, uint8
     return i;
 }
 
+/* Text between blocks from bytes[i] on, as seek() would take it byte by
+ * byte, up to the next comma or terminator (which seek() must see): only
+ * the last four bytes stay in the window. Returns the index it stopped at.
+ * A block skipped or lost costs a few cycles a byte here. */
+static uint8_t seek_run(proto_parser *p, const uint8_t *bytes, uint8_t i, uint8_t n)
+{
+    uint8_t j = i;
+    while (j < n && bytes[j] != ',' && !is_terminator(bytes[j])) {
+        j++;
+    }
+    uint8_t k = (uint8_t)(j - i) > 4u ? (uint8_t)(j - 4u) : i;
+    uint32_t window = p->window;
+    for (; k < j; k++) {
+        window = (window << 8) | bytes[k];
+    }
+    p->window = window;
+    p->counters.bytes_skipped = (uint16_t)(p->counters.bytes_skipped + (uint8_t)(j - i));
+    return j;
+}
+
 uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_event *event)
 {
     uint8_t i = 0;
     while (i < n) {
+        if (p->state == ST_SEEK) {
+            i = seek_run(p, bytes, i, n);
+            if (i >= n) {
+                break;
+            }
+        }
         const uint8_t fast = p->fast;
         if (PROTO_WITH_FAST_PATH &&
             (fast == FAST_CHECK || fast == FAST_INT || fast == FAST_FRAC) &&
