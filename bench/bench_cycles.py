@@ -47,12 +47,16 @@ def main() -> None:
     per_byte: dict[str, list[float]] = {"A": [], "G": [], "R": []}
     direction, writer, formatter = [], [], []
     with LockstepBoard(BoardConfig(elf=ELF)) as board:
-        timed(board, "I", init)
+        bracket0 = timed(board, "I", init)  # parsing an INIT is outside the bracket
+        bracket0 = timed(board, "I", init)
         for block in data:
             n = len(block) + 1  # the terminator is fed too
             empty = timed(board, "E", block)
             for mode in per_byte:
-                per_byte[mode].append((timed(board, mode, block) - empty) / n)
+                # R has no loop of its own over single bytes to take away:
+                # its figure is all in (less the bracket around no work)
+                base = bracket0 if mode == "R" else empty
+                per_byte[mode].append((timed(board, mode, block) - base) / n)
             direction.append(timed(board, "D", block))
             writer.append(timed(board, "W", block))
             formatter.append(timed(board, "F", block))
@@ -61,7 +65,7 @@ def main() -> None:
           f"each, ATmega328P at 16 MHz (bracket itself: {bracket} cycles)")
     for mode, name in (("A", "proto_feed, every field converted"),
                        ("G", "proto_feed, guidance field mask "),
-                       ("R", "proto_feed_run, guidance mask   ")):
+                       ("R", "proto_feed_run, guidance mask, all in")):
         vals = per_byte[mode]
         print(f"  {name}: median {statistics.median(vals):6.1f} cycles/byte, "
               f"max {max(vals):6.1f}")

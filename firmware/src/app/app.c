@@ -1,11 +1,12 @@
 /* app.c: the black box's shell around its control law (control/law.h).
  *
- * Bytes from the UART go to the streaming parser. As soon as a DATA block's
- * last field that the law needs (law_last_data_field()) has arrived, the
- * reply is computed and staged in the TX ring; the block's terminator then
- * only has to commit it, so the answer leaves within a few thousand cycles
- * of the terminator. A block that turns out malformed discards the staged
- * reply. A law with an inner loop gets its IMU sample and law_tick() on the
+ * Bytes from the UART go to the streaming parser, a run at a time. As soon
+ * as a DATA block's last field that the law needs (law_last_data_field())
+ * has arrived, the reply is computed and staged in the TX ring (in two
+ * parts, each when the RX ring can wait for it); the block's terminator
+ * then only has to commit it, so the answer leaves within a few hundred
+ * cycles of the terminator. A block that turns out malformed discards the
+ * staged reply; one that arrives while the board is far behind is skipped. A law with an inner loop gets its IMU sample and law_tick() on the
  * HAL's timer tick, between bytes; a law without one (the guidance) has the
  * sensors read after each reply, off the critical path.
  */
@@ -63,7 +64,7 @@
 #define APP_LAW_CYCLES 20000u
 #define APP_WRITE_CYCLES 15000u
 /* A DATA whose time stamp ends while the RX ring could not wait this long
- * (at 1000000 baud: 65 bytes or more waiting) finds the board too far
+ * (at 1000000 baud: 107 bytes or more waiting) finds the board too far
  * behind to parse it at the line rate, let alone answer it: it is skipped
  * (proto_skip_block), which costs about half of parsing it, so that the next
  * one starts with the ring drained. Without this, a line faster than the
