@@ -17,7 +17,8 @@ Run: .venv/bin/python bench/bench_hil.py [--mission-s 600] [--quick]
          [--app guidance|launcher|both] [--bauds 500000,1000000] [--no-latency]
          [--no-emulation]
 The launcher application has no DIAG block: its overrun counts are not
-printed.
+printed. Each board runs BOOT_S (0.1 s) emulated before its INIT and
+SETTLE_S (10 ms) after it.
 """
 from __future__ import annotations
 
@@ -71,6 +72,28 @@ def diag_counts(board: LockstepBoard, app: str) -> str:
     return f"DIAG dropped={fields[3]} rx_overruns={fields[9]} inits={fields[15]}"
 
 
+BOOT_S = 0.1
+
+
+SETTLE_S = 0.01
+
+
+def settle(board: LockstepBoard) -> None:
+    """Lets the firmware act on the INIT (the law's parameters, the sensors
+    probed again: a few ms) before the first DATA, as a simulator one time
+    step later would; at 1000000 baud a DATA sent at once overruns the ring
+    meanwhile and is lost (the simulator would resend it)."""
+    board.run(board.cycles(SETTLE_S))
+
+
+def boot(board: LockstepBoard) -> None:
+    """Lets the firmware finish its start-up (the sensors' probing over TWI)
+    before the INIT: at 1000000 baud an INIT sent at reset overruns the RX
+    ring while the board is still probing, and is lost (a real board's
+    bootloader waits longer than this after a reset anyway)."""
+    board.run(board.cycles(BOOT_S))
+
+
 def blocks_of_transcript() -> tuple[bytes, list[bytes]]:
     lines = TRANSCRIPT.read_text().splitlines()
     return lines[0].encode() + b"\0", [l.encode() + b"\0" for l in lines[1:]]
@@ -80,6 +103,7 @@ def run_steps(board: LockstepBoard, init: bytes, data: list[bytes], steps: int) 
     """One DATA per step, the next sent as soon as its CTRL is out; a step
     the firmware does not answer (within 1 s) is marked unanswered."""
     if init:
+        boot(board)
         board.exchange(init, replies=0)
     replies = []
     for i in range(steps):
@@ -114,7 +138,9 @@ def latency(replies: list[dict]) -> None:
 def loop_rate(baud: int, steps: int, app: str = "guidance") -> None:
     init, data = blocks_of_transcript()
     with LockstepBoard(BoardConfig(elf=firmware_for(baud, app))) as board:
+        boot(board)
         board.exchange(init, replies=0)
+        settle(board)
         start = board.state()["cycle"]
         replies = run_steps(board, b"", data, steps)
         diag = diag_counts(board, app)
@@ -146,7 +172,9 @@ def streamed(baud: int, blocks: int, app: str = "guidance") -> None:
     blocks = min(blocks, STREAM_MAX_BLOCKS)
     sent = [data[i % len(data)] for i in range(blocks)]
     with LockstepBoard(BoardConfig(elf=firmware_for(baud, app))) as board:
+        boot(board)
         board.exchange(init, replies=0)
+        settle(board)
         reply = board.xfer(b"".join(sent), board.cycles(2.0), replies=blocks)
         diag = diag_counts(board, app)
     out = bytes.fromhex(reply["out"]).split(b"\0")
@@ -161,6 +189,7 @@ def streamed(baud: int, blocks: int, app: str = "guidance") -> None:
 def emulation_speed(mission_s: float) -> None:
     init, data = blocks_of_transcript()
     with LockstepBoard(BoardConfig(elf=firmware_for(115200))) as board:
+        boot(board)
         board.exchange(init, replies=0)
         c0, t0, steps = board.state()["cycle"], time.monotonic(), 0
         while board.state()["cycle"] - c0 < mission_s * FREQ:

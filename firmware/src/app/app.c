@@ -78,6 +78,11 @@
 #define APP_WITH_BUSY_SKIP 1
 #endif
 #define APP_BEHIND_CYCLES 2000u
+/* The guidance's sensor read after a reply (two TWI reads, about 10,000
+ * cycles) and as much again for the parser to catch up with the next DATA
+ * that arrives meanwhile: at 1000000 baud the read is left to DIAG, which
+ * reads afresh anyway (it cost every other DATA there). */
+#define APP_SENSOR_CYCLES 20000u
 
 enum {
     APP_SENSOR_GYRO_FAILED = 0x01u,
@@ -338,8 +343,8 @@ static void app_on_data(void)
     }
     app_write_actuators();
 #if APP_WITH_DIAG
-    if (law_tick_period_us() == 0u) {
-        /* no inner loop: keep DIAG's view fresh */
+    if (law_tick_period_us() == 0u && hal_uart_rx_can_wait(APP_SENSOR_CYCLES)) {
+        /* no inner loop: keep DIAG's view fresh (DIAG reads afresh anyway) */
         (void)app_read_sensors(&s_app.gyro_sample, &s_app.accel_sample);
     }
 #endif
