@@ -154,13 +154,17 @@ static bool sink_stage(void *ctx, uint8_t byte)
 static bool sink_send(void *ctx, uint8_t byte)
 {
     (void)ctx;
-    const uint32_t start = hal_micros();
-    /* Bounded twice: by the clock, and by a count in case time stands still. */
-    for (uint16_t tries = 0; hal_uart_tx_free() == 0; tries++) {
-        if (hal_micros() - start > APP_TX_WAIT_US || tries >= APP_TX_WAIT_TRIES) {
-            return false;
+    if (hal_uart_tx_free() == 0) {
+        /* The clock only when there is a wait: it costs tens of cycles a
+         * byte, and a reply written at the terminator races the line. */
+        const uint32_t start = hal_micros();
+        /* Bounded twice: by the clock, and by a count in case time stands still. */
+        for (uint16_t tries = 0; hal_uart_tx_free() == 0; tries++) {
+            if (hal_micros() - start > APP_TX_WAIT_US || tries >= APP_TX_WAIT_TRIES) {
+                return false;
+            }
+            hal_idle(100);
         }
-        hal_idle(100);
     }
     if (!hal_uart_stage(byte)) {
         return false;
