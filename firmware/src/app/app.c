@@ -43,11 +43,7 @@
 #ifndef APP_PAD_TO_512
 #define APP_PAD_TO_512 0   /* default: no padding (app_set_padding changes it) */
 #endif
-/* Bytes parsed before the inner-loop ticks due run: more than the RX ring
- * holds, so a tick starts with the ring drained (a flying launcher's tick
- * is about 2 ms of work, 80 % of the ring at 400000 baud). With 64 the
- * launcher lost one DATA in 50 at 250000 baud. */
-#define APP_BYTES_PER_POLL 192u
+#define APP_BYTES_PER_POLL 64u
 #define APP_IDLE_US 20000u
 #define APP_TX_WAIT_US 20000u      /* longest wait for room for one byte */
 #define APP_TX_WAIT_TRIES 20000u
