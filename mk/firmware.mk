@@ -18,15 +18,21 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # room (docs/control.md): no digit fast path in the parser, the reply worked
 # out at the terminator, a PD law, a 32 B TX ring (its stack needs the RAM),
 # and the cold flags on every file.
-# Neither application on the 168 has the line-rate code of the 328P (the
-# RX interrupt's assembly fast path, the fast path's signs, exponents and
-# commas, the multiply formatter, the busy skip, the bytes a run at a time:
-# docs/protocol.md, "Line rate").
-AVR_DEFS_168_LINE_RATE := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROTO_WITH_FAST_FORMAT=0 \
-                          -DAPP_WITH_BUSY_SKIP=0 -DAPP_WITH_RUNS=0
-AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_168_LINE_RATE)
+# The line-rate code (docs/protocol.md, "Line rate": the RX interrupt's
+# assembly fast path, signs, exponents and commas on the fast path, the
+# multiply formatter, the busy skip, the bytes a run at a time, the reply in
+# two parts, sink_send's clock read only when it waits) is in the guidance
+# image on the 328P only. The 168 has no flash for it. The launcher's line
+# rate is bound by its inner loop's tick, which the code does not change,
+# while it moved the launcher's limit cycle under simavr past the SIL/simavr
+# tolerance of tests/hil/test_physical_loop.py (3.46 deg against 3.0; 2.41
+# without it, as before). The 168 launcher has no early reply to split.
+AVR_DEFS_LINE_RATE_OFF := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROTO_WITH_FAST_FORMAT=0 \
+                          -DAPP_WITH_BUSY_SKIP=0 -DAPP_WITH_RUNS=0 -DAPP_WITH_FAST_SEND=0
+AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
+AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
-                               -DBOARD_UART_TX_RING=32u $(AVR_DEFS_168_LINE_RATE)
+                               -DBOARD_UART_TX_RING=32u $(AVR_DEFS_LINE_RATE_OFF)
 AVR_HOT_launcher_atmega168 := none   # a pattern no file matches
 FW_AVR_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/avr/*.c)
 FW_POSIX_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/posix/*.c)
@@ -137,7 +143,7 @@ TEST_OF_proto_num_nofast := proto_num
 TEST_DEFS_proto_num_nofast := -DPROTO_WITH_FAST_PATH=0
 TEST_OF_app_late_reply := app
 TEST_DEFS_app_late_reply := -DAPP_WITH_EARLY_REPLY=0
-# The 168 guidance's parser and formatter (AVR_DEFS_168_LINE_RATE).
+# The parser and formatter without the line-rate code (AVR_DEFS_LINE_RATE_OFF).
 TEST_OF_proto_fast_168 := proto_fast
 TEST_DEFS_proto_fast_168 := -DPROTO_WITH_FAST_FIELDS=0
 TEST_OF_proto_num_168 := proto_num

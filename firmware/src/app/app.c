@@ -59,6 +59,16 @@
  * later, but no block is lost. */
 #define APP_LAW_CYCLES 20000u
 #define APP_WRITE_CYCLES 15000u
+/* 0: the reply in one part, as before the line-rate work: law and CTRL at
+ * the law's last field when the ring can wait APP_REPLY_CYCLES for both,
+ * else at the terminator (the launcher's images and the 168's). */
+#ifndef APP_WITH_FAST_SEND
+#define APP_WITH_FAST_SEND 1
+#endif
+#ifndef APP_WITH_SPLIT_REPLY
+#define APP_WITH_SPLIT_REPLY 1
+#endif
+#define APP_REPLY_CYCLES 33000u
 /* A DATA whose time stamp ends while the RX ring could not wait this long
  * (at 1000000 baud: 107 bytes or more waiting) finds the board too far
  * behind to parse it at the line rate, let alone answer it: it is skipped
@@ -150,17 +160,18 @@ static bool sink_stage(void *ctx, uint8_t byte)
 static bool sink_send(void *ctx, uint8_t byte)
 {
     (void)ctx;
-    if (hal_uart_tx_free() == 0) {
-        /* The clock only when there is a wait: it costs tens of cycles a
-         * byte, and a reply written at the terminator races the line. */
-        const uint32_t start = hal_micros();
-        /* Bounded twice: by the clock, and by a count in case time stands still. */
-        for (uint16_t tries = 0; hal_uart_tx_free() == 0; tries++) {
-            if (hal_micros() - start > APP_TX_WAIT_US || tries >= APP_TX_WAIT_TRIES) {
-                return false;
-            }
-            hal_idle(100);
+    /* Bounded twice: by the clock, and by a count in case time stands still.
+     * APP_WITH_FAST_SEND reads the clock only once there is a wait: it costs
+     * tens of cycles a byte, and a reply written at the terminator races the
+     * line (at 1000000 baud). */
+    uint32_t start = APP_WITH_FAST_SEND ? 0u : hal_micros();
+    for (uint16_t tries = 0; hal_uart_tx_free() == 0; tries++) {
+        if (APP_WITH_FAST_SEND && tries == 0u) {
+            start = hal_micros();
+        } else if (hal_micros() - start > APP_TX_WAIT_US || tries >= APP_TX_WAIT_TRIES) {
+            return false;
         }
+        hal_idle(100);
     }
     if (!hal_uart_stage(byte)) {
         return false;
@@ -296,6 +307,17 @@ static bool app_write_ctrl(proto_sink sink)
 static void app_early_reply(void)
 {
     app_reply *r = &s_app.reply;
+    if (!APP_WITH_SPLIT_REPLY) {
+        if (s_app.parser.field_done == law_last_data_field() &&
+            hal_uart_rx_can_wait(APP_REPLY_CYCLES)) {
+            app_compute_reply();
+            r->staged = app_write_ctrl(sink_stage);
+            if (!r->staged) {
+                hal_uart_discard(); /* no room yet: written when the block ends */
+            }
+        }
+        return;
+    }
     if (!r->computed) {
         if (!hal_uart_rx_can_wait(APP_LAW_CYCLES)) {
             return;
