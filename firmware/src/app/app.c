@@ -84,6 +84,9 @@
 #define APP_WITH_BUSY_SKIP 1
 #endif
 #define APP_BEHIND_CYCLES 2000u
+#if APP_WITH_BUSY_SKIP && !PROTO_WITH_SKIP
+#error "APP_WITH_BUSY_SKIP needs proto_skip_block (PROTO_WITH_SKIP)"
+#endif
 /* The guidance's sensor read after a reply (two TWI reads, about 10,000
  * cycles) and as much again for the parser to catch up with the next DATA
  * that arrives meanwhile: at 1000000 baud the read is left to DIAG, which
@@ -106,7 +109,9 @@ typedef struct {
 typedef struct {
     bool staged;                    /* its bytes wait uncommitted in the TX ring */
     bool computed;
+#if APP_WITH_SPLIT_REPLY
     bool unstageable;               /* the TX ring had no room for it: sent at the end */
+#endif
     law_ctrl ctrl;
 } app_reply;
 
@@ -318,6 +323,7 @@ static void app_early_reply(void)
         }
         return;
     }
+#if APP_WITH_SPLIT_REPLY
     if (!r->computed) {
         if (!hal_uart_rx_can_wait(APP_LAW_CYCLES)) {
             return;
@@ -331,6 +337,7 @@ static void app_early_reply(void)
             r->unstageable = true;
         }
     }
+#endif
 }
 
 /* Fills the block to 512 bytes with 'A' after its terminator, as the
@@ -471,10 +478,14 @@ static void app_handle_event(proto_event event)
             if (s_app.parser.field_done == 0) {
                 s_app.reply.staged = false;
                 s_app.reply.computed = false;
+#if APP_WITH_SPLIT_REPLY
                 s_app.reply.unstageable = false;
-                if (APP_WITH_BUSY_SKIP && !hal_uart_rx_can_wait(APP_BEHIND_CYCLES)) {
+#endif
+#if APP_WITH_BUSY_SKIP
+                if (!hal_uart_rx_can_wait(APP_BEHIND_CYCLES)) {
                     proto_skip_block(&s_app.parser);
                 }
+#endif
             } else if (APP_WITH_EARLY_REPLY &&
                        s_app.parser.field_done >= law_last_data_field()) {
                 app_early_reply();

@@ -353,6 +353,7 @@ static proto_event drop_block(proto_parser *p, proto_error why)
     return PROTO_EV_DROPPED;
 }
 
+#if PROTO_WITH_SKIP
 void proto_skip_block(proto_parser *p)
 {
     if (p->state != ST_FIELD) {
@@ -363,6 +364,7 @@ void proto_skip_block(proto_parser *p)
     p->fast = FAST_OFF;
     p->window = 0;
 }
+#endif
 
 static proto_event accept_block(proto_parser *p)
 {

@@ -20,6 +20,11 @@
 #define PROTO_MAX_STAGES 4u
 #endif
 #define PROTO_TT_MAX 24u            /* characters of the DATA time stamp kept */
+/* 0: no proto_skip_block (and no blocks_skipped counter): the parser's state
+ * as before it, byte for byte (the images without the line-rate code). */
+#ifndef PROTO_WITH_SKIP
+#define PROTO_WITH_SKIP 1
+#endif
 
 /* Field indices of DATA (after the header; 0 = T). */
 enum {
@@ -106,7 +111,9 @@ typedef struct {
     uint16_t blocks_ok;
     uint16_t dropped[PROTO_ERR_COUNT];  /* by reason; [0] unused */
     uint16_t bytes_skipped;             /* outside any block */
+#if PROTO_WITH_SKIP
     uint16_t blocks_skipped;            /* by proto_skip_block (not in DIAG) */
+#endif
 } proto_counters;
 
 /* Number being converted: a few bytes of state, no text kept. */
@@ -170,7 +177,9 @@ void proto_set_data_fields(proto_parser *p, uint32_t mask);
  * the parser resynchronises at the next header. For a shell that is too far
  * behind the line to answer the block: skipping costs a fraction of parsing.
  * Nothing happens between blocks. */
+#if PROTO_WITH_SKIP
 void proto_skip_block(proto_parser *p);
+#endif
 
 /* Writing. A sink takes one byte; false means it had no room (the writer
  * stops and returns false). */
