@@ -44,27 +44,34 @@ def main() -> None:
     build()
     lines = TRANSCRIPT.read_text().splitlines()
     init, data = lines[0].encode(), [l.encode() for l in lines[1:1 + args.blocks]]
-    per_byte: dict[str, list[float]] = {"A": [], "G": []}
-    direction, writer = [], []
+    per_byte: dict[str, list[float]] = {"A": [], "G": [], "R": []}
+    direction, writer, formatter = [], [], []
     with LockstepBoard(BoardConfig(elf=ELF)) as board:
-        timed(board, "I", init)
+        bracket0 = timed(board, "I", init)  # parsing an INIT is outside the bracket
+        bracket0 = timed(board, "I", init)
         for block in data:
             n = len(block) + 1  # the terminator is fed too
             empty = timed(board, "E", block)
             for mode in per_byte:
-                per_byte[mode].append((timed(board, mode, block) - empty) / n)
+                # R has no loop of its own over single bytes to take away:
+                # its figure is all in (less the bracket around no work)
+                base = bracket0 if mode == "R" else empty
+                per_byte[mode].append((timed(board, mode, block) - base) / n)
             direction.append(timed(board, "D", block))
             writer.append(timed(board, "W", block))
+            formatter.append(timed(board, "F", block))
         bracket = timed(board, "I", init)  # the bracket around no work
     print(f"{len(data)} DATA blocks of the transcript, {statistics.mean(len(b) + 1 for b in data):.0f} B "
           f"each, ATmega328P at 16 MHz (bracket itself: {bracket} cycles)")
     for mode, name in (("A", "proto_feed, every field converted"),
-                       ("G", "proto_feed, guidance field mask ")):
+                       ("G", "proto_feed, guidance field mask "),
+                       ("R", "proto_feed_run, guidance mask, all in")):
         vals = per_byte[mode]
         print(f"  {name}: median {statistics.median(vals):6.1f} cycles/byte, "
               f"max {max(vals):6.1f}")
     print(f"  guidance_direction: median {statistics.median(direction) - bracket:.0f} cycles")
     print(f"  proto_write_ctrl:   median {statistics.median(writer) - bracket:.0f} cycles")
+    print(f"  of which proto_format_float x4: median {statistics.median(formatter) - bracket:.0f} cycles")
 
 
 if __name__ == "__main__":

@@ -24,8 +24,24 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # room (docs/control.md): no digit fast path in the parser, the reply worked
 # out at the terminator, a PD law, a 32 B TX ring (its stack needs the RAM),
 # and the cold flags on every file.
+# The line-rate code (docs/protocol.md, "Line rate": the RX interrupt's
+# assembly fast path, signs, exponents and commas on the fast path, the
+# multiply formatter, the busy skip, the bytes a run at a time, the reply in
+# two parts, sink_send's clock read only when it waits) is in the guidance
+# image on the 328P only. The 168 has no flash for it. The launcher's line
+# rate is bound by its inner loop's tick, which the code does not change,
+# while it moved the launcher's limit cycle under simavr past the SIL/simavr
+# tolerance of tests/hil/test_physical_loop.py (3.46 deg against 3.0; 2.41
+# without it, as before). The 168 launcher has no early reply to split.
+AVR_DEFS_LINE_RATE_OFF := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROTO_WITH_FAST_FORMAT=0 \
+                          -DAPP_WITH_BUSY_SKIP=0 -DAPP_WITH_RUNS=0 -DAPP_WITH_FAST_SEND=0 \
+                          -DPROTO_WITH_SKIP=0
+AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
+AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
+# The satellite takes one DATA a second: none of the line-rate code.
+AVR_DEFS_satellite_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
-                               -DBOARD_UART_TX_RING=32u
+                               -DBOARD_UART_TX_RING=32u $(AVR_DEFS_LINE_RATE_OFF)
 AVR_HOT_launcher_atmega168 := none   # a pattern no file matches
 FW_AVR_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/avr/*.c)
 FW_POSIX_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/posix/*.c)
@@ -100,6 +116,7 @@ TEST_SRCS_uart_rx := $(PROTO_SRCS)
 TEST_SRCS_uart_rx_8e1 := $(PROTO_SRCS)
 TEST_SRCS_proto := $(PROTO_SRCS)
 TEST_SRCS_proto_num := $(PROTO_SRCS)
+TEST_SRCS_proto_fast := $(PROTO_SRCS) tests/firmware/proto_slow.c
 TEST_SRCS_itg3200 := $(FW)/src/drivers/itg3200.c tests/firmware/mock_hal.c
 TEST_SRCS_lis331hh := $(FW)/src/drivers/lis331hh.c tests/firmware/mock_hal.c
 TEST_SRCS_hmc5883l := $(FW)/src/drivers/hmc5883l.c tests/firmware/mock_hal.c
@@ -136,13 +153,18 @@ FW_TESTS := $(patsubst tests/firmware/test_%.c,%,$(wildcard tests/firmware/test_
 FW_TEST_BINS := $(addprefix $(TEST_DIR)/test_,$(FW_TESTS))
 # Tests built again with a target's switches (the ATmega168 launcher's,
 # AVR_DEFS_launcher_atmega168): the same checks hold for the code it runs.
-FW_TEST_VARIANTS := proto_nofast proto_num_nofast app_late_reply
+FW_TEST_VARIANTS := proto_nofast proto_num_nofast app_late_reply proto_fast_168 proto_num_168
 TEST_OF_proto_nofast := proto
 TEST_DEFS_proto_nofast := -DPROTO_WITH_FAST_PATH=0
 TEST_OF_proto_num_nofast := proto_num
 TEST_DEFS_proto_num_nofast := -DPROTO_WITH_FAST_PATH=0
 TEST_OF_app_late_reply := app
 TEST_DEFS_app_late_reply := -DAPP_WITH_EARLY_REPLY=0
+# The parser and formatter without the line-rate code (AVR_DEFS_LINE_RATE_OFF).
+TEST_OF_proto_fast_168 := proto_fast
+TEST_DEFS_proto_fast_168 := -DPROTO_WITH_FAST_FIELDS=0
+TEST_OF_proto_num_168 := proto_num
+TEST_DEFS_proto_num_168 := -DPROTO_WITH_FAST_FORMAT=0
 FW_TEST_BINS += $(addprefix $(TEST_DIR)/variant_,$(FW_TEST_VARIANTS))
 
 .SECONDEXPANSION:
@@ -173,7 +195,7 @@ test-firmware: $(FW_TEST_BINS)
 FUZZ_TARGETS := proto app
 FUZZ_FLAGS := $(WARN) $(FW_INC) -O1 -g -fsanitize=fuzzer,address,undefined \
               -fno-sanitize-recover=all
-FUZZ_SRCS_proto := $(PROTO_SRCS)
+FUZZ_SRCS_proto := $(PROTO_SRCS) tests/firmware/proto_slow.c
 FUZZ_SRCS_app := $(filter-out $(FW)/src/hal/posix/main.c,$(FW_POSIX_SRCS))
 FUZZ_CFLAGS_app := -D_POSIX_C_SOURCE=200809L -DBOARD_BAUD=$(BAUD)UL
 FUZZ_BINS := $(addprefix $(BUILD)/fuzz/fuzz_,$(FUZZ_TARGETS))

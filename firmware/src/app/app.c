@@ -1,11 +1,12 @@
 /* app.c: the black box's shell around its control law (control/law.h).
  *
- * Bytes from the UART go to the streaming parser. As soon as a DATA block's
- * last field that the law needs (law_last_data_field()) has arrived, the
- * reply is computed and staged in the TX ring; the block's terminator then
- * only has to commit it, so the answer leaves within a few thousand cycles
- * of the terminator. A block that turns out malformed discards the staged
- * reply. A law with an inner loop gets its IMU sample and law_tick() on the
+ * Bytes from the UART go to the streaming parser, a run at a time. As soon
+ * as a DATA block's last field that the law needs (law_last_data_field())
+ * has arrived, the reply is computed and staged in the TX ring (in two
+ * parts, each when the RX ring can wait for it); the block's terminator
+ * then only has to commit it, so the answer leaves within a few hundred
+ * cycles of the terminator. A block that turns out malformed discards the
+ * staged reply; one that arrives while the board is far behind is skipped. A law with an inner loop gets its IMU sample and law_tick() on the
  * HAL's timer tick, between bytes; a law without one (the guidance) has the
  * sensors read after each reply, off the critical path.
  */
@@ -65,10 +66,48 @@
 #define APP_SENSOR_PROBE_STEPS 64u /* retry absent sensors every so many reads */
 #define APP_TICKS_PER_POLL 8u      /* inner-loop ticks run before the UART is served again */
 /* CPU cycles to work out and stage a reply on the 328P at 16 MHz
- * (bench/bench_cycles.py: guidance 17.5k, CTRL writer 12.8k, rounded up).
- * When the RX ring could not hold what arrives meanwhile, the reply is
- * worked out at the terminator instead: later, but no block is lost. */
+ * (bench/bench_cycles.py: guidance 17.5k, CTRL writer 12.8k, rounded up),
+ * in two parts: the law, then the CTRL staged. Each is done at the end of
+ * the first field from law_last_data_field() on where the RX ring can hold
+ * what arrives meanwhile (at 500000 baud the law at the law's last field,
+ * the CTRL a few fields later, once the ring has drained). What is not done
+ * by the terminator is done then: the CTRL is then sent as it is formatted,
+ * later, but no block is lost. */
+#define APP_LAW_CYCLES 20000u
+#define APP_WRITE_CYCLES 15000u
+/* 0: the reply in one part, as before the line-rate work: law and CTRL at
+ * the law's last field when the ring can wait APP_REPLY_CYCLES for both,
+ * else at the terminator (the launcher's images and the 168's). */
+#ifndef APP_WITH_FAST_SEND
+#define APP_WITH_FAST_SEND 1
+#endif
+#ifndef APP_WITH_SPLIT_REPLY
+#define APP_WITH_SPLIT_REPLY 1
+#endif
 #define APP_REPLY_CYCLES 33000u
+/* A DATA whose time stamp ends while the RX ring could not wait this long
+ * (at 1000000 baud: 107 bytes or more waiting) finds the board too far
+ * behind to parse it at the line rate, let alone answer it: it is skipped
+ * (proto_skip_block), which costs about half of parsing it, so that the next
+ * one starts with the ring drained. Without this, a line faster than the
+ * board overruns the ring in every block and none is answered. */
+/* 1: bytes to the parser a run at a time (hal_uart_rx_peek, proto_feed_run);
+ * 0: one at a time (hal_uart_read, proto_feed), the smaller image. */
+#ifndef APP_WITH_RUNS
+#define APP_WITH_RUNS 1
+#endif
+#ifndef APP_WITH_BUSY_SKIP
+#define APP_WITH_BUSY_SKIP 1
+#endif
+#define APP_BEHIND_CYCLES 2000u
+#if APP_WITH_BUSY_SKIP && !PROTO_WITH_SKIP
+#error "APP_WITH_BUSY_SKIP needs proto_skip_block (PROTO_WITH_SKIP)"
+#endif
+/* The guidance's sensor read after a reply (two TWI reads, about 10,000
+ * cycles) and as much again for the parser to catch up with the next DATA
+ * that arrives meanwhile: at 1000000 baud the read is left to DIAG, which
+ * reads afresh anyway (it cost every other DATA there). */
+#define APP_SENSOR_CYCLES 20000u
 
 enum {
     APP_SENSOR_GYRO_FAILED = 0x01u,
@@ -86,6 +125,9 @@ typedef struct {
 typedef struct {
     bool staged;                    /* its bytes wait uncommitted in the TX ring */
     bool computed;
+#if APP_WITH_SPLIT_REPLY
+    bool unstageable;               /* the TX ring had no room for it: sent at the end */
+#endif
     law_ctrl ctrl;
 } app_reply;
 
@@ -142,10 +184,15 @@ static bool sink_stage(void *ctx, uint8_t byte)
 static bool sink_send(void *ctx, uint8_t byte)
 {
     (void)ctx;
-    const uint32_t start = hal_micros();
-    /* Bounded twice: by the clock, and by a count in case time stands still. */
+    /* Bounded twice: by the clock, and by a count in case time stands still.
+     * APP_WITH_FAST_SEND reads the clock only once there is a wait: it costs
+     * tens of cycles a byte, and a reply written at the terminator races the
+     * line (at 1000000 baud). */
+    uint32_t start = APP_WITH_FAST_SEND ? 0u : hal_micros();
     for (uint16_t tries = 0; hal_uart_tx_free() == 0; tries++) {
-        if (hal_micros() - start > APP_TX_WAIT_US || tries >= APP_TX_WAIT_TRIES) {
+        if (APP_WITH_FAST_SEND && tries == 0u) {
+            start = hal_micros();
+        } else if (hal_micros() - start > APP_TX_WAIT_US || tries >= APP_TX_WAIT_TRIES) {
             return false;
         }
         hal_idle(100);
@@ -316,14 +363,37 @@ static bool app_write_ctrl(proto_sink sink)
                             c->dir[0], c->dir[1], c->dir[2], s_app.terminator, false);
 }
 
-/* The law's last DATA field has arrived: work the reply out and stage it. */
-static void app_stage_reply(void)
+/* A DATA field from the law's last on has ended: work the reply out and
+ * stage it, each part when the RX ring can wait for it. */
+static void app_early_reply(void)
 {
-    app_compute_reply();
-    s_app.reply.staged = app_write_ctrl(sink_stage);
-    if (!s_app.reply.staged) {
-        hal_uart_discard(); /* no room yet: written when the block ends */
+    app_reply *r = &s_app.reply;
+    if (!APP_WITH_SPLIT_REPLY) {
+        if (s_app.parser.field_done == law_last_data_field() &&
+            hal_uart_rx_can_wait(APP_REPLY_CYCLES)) {
+            app_compute_reply();
+            r->staged = app_write_ctrl(sink_stage);
+            if (!r->staged) {
+                hal_uart_discard(); /* no room yet: written when the block ends */
+            }
+        }
+        return;
     }
+#if APP_WITH_SPLIT_REPLY
+    if (!r->computed) {
+        if (!hal_uart_rx_can_wait(APP_LAW_CYCLES)) {
+            return;
+        }
+        app_compute_reply();
+    }
+    if (!r->staged && !r->unstageable && hal_uart_rx_can_wait(APP_WRITE_CYCLES)) {
+        r->staged = app_write_ctrl(sink_stage);
+        if (!r->staged) {
+            hal_uart_discard(); /* no room: written when the block ends */
+            r->unstageable = true;
+        }
+    }
+#endif
 }
 
 /* Fills the block to 512 bytes with 'A' after its terminator, as the
@@ -358,8 +428,8 @@ static void app_on_data(void)
     }
     app_write_actuators();
 #if APP_WITH_DIAG
-    if (law_tick_period_us() == 0u) {
-        /* no inner loop: keep DIAG's view fresh */
+    if (law_tick_period_us() == 0u && hal_uart_rx_can_wait(APP_SENSOR_CYCLES)) {
+        /* no inner loop: keep DIAG's view fresh (DIAG reads afresh anyway) */
         (void)app_read_sensors(&s_app.gyro_sample, &s_app.accel_sample);
     }
 #endif
@@ -456,18 +526,25 @@ static void app_on_block(proto_block block)
     }
 }
 
-static void app_handle_byte(uint8_t byte)
+static void app_handle_event(proto_event event)
 {
-    switch (proto_feed(&s_app.parser, byte)) {
+    switch (event) {
     case PROTO_EV_FIELD:
         if (s_app.parser.block == PROTO_BLOCK_DATA) {
             if (s_app.parser.field_done == 0) {
                 s_app.reply.staged = false;
                 s_app.reply.computed = false;
+#if APP_WITH_SPLIT_REPLY
+                s_app.reply.unstageable = false;
+#endif
+#if APP_WITH_BUSY_SKIP
+                if (!hal_uart_rx_can_wait(APP_BEHIND_CYCLES)) {
+                    proto_skip_block(&s_app.parser);
+                }
+#endif
             } else if (APP_WITH_EARLY_REPLY &&
-                       s_app.parser.field_done == law_last_data_field() &&
-                       hal_uart_rx_can_wait(APP_REPLY_CYCLES)) {
-                app_stage_reply();
+                       s_app.parser.field_done >= law_last_data_field()) {
+                app_early_reply();
             }
         }
         break;
@@ -534,12 +611,32 @@ void app_poll(void)
 {
     hal_watchdog_kick();
     app_run_ticks();
+#if APP_WITH_RUNS
+    /* The bytes a run at a time (proto_feed_run), up to an event each. */
+    for (uint8_t n = 0; n < APP_BYTES_PER_POLL;) {
+        const uint8_t *bytes;
+        uint8_t count = hal_uart_rx_peek(&bytes);
+        if (count == 0u) {
+            hal_idle(APP_IDLE_US);
+            return;
+        }
+        if (count > (uint8_t)(APP_BYTES_PER_POLL - n)) {
+            count = (uint8_t)(APP_BYTES_PER_POLL - n);
+        }
+        proto_event event;
+        const uint8_t used = proto_feed_run(&s_app.parser, bytes, count, &event);
+        hal_uart_rx_take(used);
+        n = (uint8_t)(n + used);
+        app_handle_event(event);
+    }
+#else
     for (uint8_t n = 0; n < APP_BYTES_PER_POLL; n++) {
         int16_t c = hal_uart_read();
         if (c < 0) {
             hal_idle(APP_IDLE_US);
             return;
         }
-        app_handle_byte((uint8_t)c);
+        app_handle_event(proto_feed(&s_app.parser, (uint8_t)c));
     }
+#endif
 }

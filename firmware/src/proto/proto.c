@@ -26,6 +26,12 @@ enum { ST_SEEK = 0, ST_FIELD };
 #ifndef PROTO_WITH_FAST_PATH
 #define PROTO_WITH_FAST_PATH 1
 #endif
+/* 1: the fast path also takes a number's sign, its exponent and the comma
+ * after it in a DATA (what 500000 baud needs, docs/protocol.md "Line
+ * rate"); 0: those through the grammar, about 550 B less flash. */
+#ifndef PROTO_WITH_FAST_FIELDS
+#define PROTO_WITH_FAST_FIELDS 1
+#endif
 
 /* How proto_feed takes a digit without the number grammar: most bytes of a
  * DATA are digits after a number's first one, and the grammar would only
@@ -36,6 +42,8 @@ enum {
     FAST_CHECK,     /* a field that is checked, not converted: nothing to keep */
     FAST_INT,       /* integer digits into the mantissa */
     FAST_FRAC,      /* fraction digits into the mantissa */
+    FAST_SIGNED,    /* after a leading sign: the first digit */
+    FAST_EXP,       /* after e or E: the exponent's sign and digits */
 };
 
 /* INIT layout: 15 fixed fields before the stages, 4 per stage, payload. */
@@ -142,8 +150,15 @@ static void update_fast(proto_parser *p)
 {
     const uint8_t stage = p->num.stage;
     p->fast = FAST_OFF;
-    if (!PROTO_WITH_FAST_PATH || !p->plain_number || !(p->num.flags & NUM_F_DIGITS) ||
-        (stage != NS_INT && stage != NS_FRAC)) {
+    if (!PROTO_WITH_FAST_PATH || !p->plain_number || !(p->num.flags & NUM_F_DIGITS)) {
+        return;
+    }
+    if (PROTO_WITH_FAST_FIELDS &&
+        (stage == NS_EXP || stage == NS_EXP_SIGNED || stage == NS_EXP_DIGITS)) {
+        p->fast = FAST_EXP;
+        return;
+    }
+    if (stage != NS_INT && stage != NS_FRAC) {
         return;
     }
     if (!converts_field(p)) {
@@ -338,6 +353,19 @@ static proto_event drop_block(proto_parser *p, proto_error why)
     return PROTO_EV_DROPPED;
 }
 
+#if PROTO_WITH_SKIP
+void proto_skip_block(proto_parser *p)
+{
+    if (p->state != ST_FIELD) {
+        return;
+    }
+    p->counters.blocks_skipped++;
+    p->state = ST_SEEK;
+    p->fast = FAST_OFF;
+    p->window = 0;
+}
+#endif
+
 static proto_event accept_block(proto_parser *p)
 {
     p->counters.blocks_ok++;
@@ -425,38 +453,107 @@ static proto_event field_byte(proto_parser *p, uint8_t c)
     return PROTO_EV_NONE;
 }
 
+/* The comma after a complete number of a DATA (digits, and the exponent's
+ * digits if it has an exponent), as field_byte() would take it: the number
+ * checked or converted and stored, the next field started. Twenty of them
+ * end a DATA's fields: through field_byte() each took about 500 cycles
+ * (finish_field and start_field, their register saves and dispatch on the
+ * block kind). PROTO_EV_COUNT: not the case, use the grammar. */
+static proto_event fast_comma(proto_parser *p)
+{
+    if (p->block != PROTO_BLOCK_DATA || p->field >= PROTO_DATA_FIELDS) {
+        return PROTO_EV_COUNT;
+    }
+    p->length++;
+    if (p->convert) {
+        float value;
+        (void)proto_num_finish(&p->num, &value); /* complete: the caller checked */
+        p->msg.data.f[p->field] = value;
+    }
+    p->field_done = p->field++;
+    /* start_field() for a DATA field after T: a plain number */
+    p->convert = (p->fields_left & 1u) != 0u;
+    p->fields_left >>= 1;
+    proto_num_reset(&p->num);
+    p->plain_number = true;
+    p->fast = FAST_LEAD;
+    return PROTO_EV_FIELD;
+}
+
 /* The bytes most of a DATA is made of, each as the grammar would take it:
- * spaces before a number, its first digit, more digits, its dot, and the
- * comma after it. PROTO_EV_COUNT: not one of them, use the grammar. */
+ * spaces before a number, its sign, its first digit, more digits, its dot,
+ * its exponent (e, sign, digits). PROTO_EV_COUNT: not one of them (the
+ * comma after it among them), use the grammar. */
 static proto_event feed_fast(proto_parser *p, uint8_t byte)
 {
     const uint8_t fast = p->fast;
     const uint8_t digit = (uint8_t)(byte - '0');
     if (digit < 10u) {
         p->length++;
-        if (fast == FAST_LEAD) {
+        if (fast == FAST_LEAD || (PROTO_WITH_FAST_FIELDS && fast == FAST_SIGNED)) {
             p->num.stage = NS_INT;
             p->num.flags |= NUM_F_DIGITS | NUM_F_CHARS;
             p->num.mantissa = digit;
             p->fast = converts_field(p) ? FAST_INT : FAST_CHECK;
+        } else if (PROTO_WITH_FAST_FIELDS && fast == FAST_EXP) {
+            p->num.flags |= NUM_F_EXP_DIGITS;
+            if (p->num.exp_value < NUM_EXP_LIMIT) {
+                p->num.exp_value = (int16_t)(p->num.exp_value * 10 + digit);
+            }
+            p->num.stage = NS_EXP_DIGITS;
         } else if (fast != FAST_CHECK) {
             proto_num_take_digit(&p->num, digit, fast == FAST_FRAC);
         }
         return PROTO_EV_NONE;
     }
+    const bool sign = byte == '-' || byte == '+';
     if (fast == FAST_LEAD) {
-        if (byte != ' ') {
+        if (byte == ' ') {
+            p->length++;
+            return PROTO_EV_NONE;
+        }
+        if (!PROTO_WITH_FAST_FIELDS || !sign) {
             return PROTO_EV_COUNT;
         }
         p->length++;
+        p->num.flags |= byte == '-' ? NUM_F_CHARS | NUM_F_NEG : NUM_F_CHARS;
+        p->num.stage = NS_SIGNED;
+        p->fast = FAST_SIGNED;
         return PROTO_EV_NONE;
     }
+    if (PROTO_WITH_FAST_FIELDS && fast == FAST_SIGNED) {
+        return PROTO_EV_COUNT; /* ".5" after a sign: the grammar */
+    }
+    if (PROTO_WITH_FAST_FIELDS && fast == FAST_EXP) {
+        if (byte == ',' && p->num.stage == NS_EXP_DIGITS) {
+            return fast_comma(p);
+        }
+        if (!sign || p->num.stage != NS_EXP) {
+            return PROTO_EV_COUNT;
+        }
+        p->length++;
+        if (byte == '-') {
+            p->num.flags |= NUM_F_EXP_NEG;
+        }
+        p->num.stage = NS_EXP_SIGNED;
+        return PROTO_EV_NONE;
+    }
+    if (PROTO_WITH_FAST_FIELDS && byte == ',') {
+        return fast_comma(p);
+    }
+    /* FAST_INT, FAST_FRAC, FAST_CHECK: digits seen, in NS_INT or NS_FRAC */
     if (byte == '.' && p->num.stage == NS_INT) {
         p->length++;
         p->num.stage = NS_FRAC;
         if (fast == FAST_INT) {
             p->fast = FAST_FRAC;
         }
+        return PROTO_EV_NONE;
+    }
+    if (PROTO_WITH_FAST_FIELDS && (byte == 'e' || byte == 'E')) {
+        p->length++;
+        p->num.stage = NS_EXP;
+        p->fast = FAST_EXP;
         return PROTO_EV_NONE;
     }
     return PROTO_EV_COUNT;
@@ -474,6 +571,93 @@ proto_event proto_feed(proto_parser *p, uint8_t byte)
         return field_byte(p, byte);
     }
     return seek(p, byte);
+}
+
+/* Digits from bytes[i] on, as feed_fast() would take them one by one in a
+ * checked, integer or fraction field; returns the index of the first byte
+ * it did not take. Bounded by n and by the block's length limit (each byte
+ * of the fast path needs length < PROTO_BLOCK_MAX - 1 before it). */
+static uint8_t digit_run(proto_parser *p, const uint8_t *bytes, uint8_t i, uint8_t n)
+{
+    const uint16_t room = (uint16_t)(PROTO_BLOCK_MAX - 1u - p->length);
+    const uint8_t end = (uint16_t)(n - i) > room ? (uint8_t)(i + room) : n;
+    const uint8_t start = i;
+    const uint8_t fast = p->fast;
+    if (fast == FAST_CHECK) {
+        while (i < end && (uint8_t)(bytes[i] - '0') < 10u) {
+            i++;
+        }
+    } else {
+        /* FAST_INT or FAST_FRAC: proto_num_take_digit on locals */
+        uint32_t mantissa = p->num.mantissa;
+        int16_t exp10 = p->num.exp10;
+        const bool fraction = fast == FAST_FRAC;
+        uint8_t digit;
+        while (i < end && (digit = (uint8_t)(bytes[i] - '0')) < 10u) {
+            if (mantissa < NUM_MANTISSA_LIMIT) {
+                mantissa = (mantissa << 3) + (mantissa << 1) + digit; /* no library multiply */
+                if (fraction) {
+                    exp10--;
+                }
+            } else if (!fraction) {
+                exp10++;
+            }
+            i++;
+        }
+        p->num.mantissa = mantissa;
+        p->num.exp10 = exp10;
+    }
+    p->length = (uint16_t)(p->length + (uint8_t)(i - start));
+    return i;
+}
+
+/* Text between blocks from bytes[i] on, as seek() would take it byte by
+ * byte, up to the next comma or terminator (which seek() must see): only
+ * the last four bytes stay in the window. Returns the index it stopped at.
+ * A block skipped or lost costs a few cycles a byte here. */
+static uint8_t seek_run(proto_parser *p, const uint8_t *bytes, uint8_t i, uint8_t n)
+{
+    uint8_t j = i;
+    while (j < n && bytes[j] != ',' && !is_terminator(bytes[j])) {
+        j++;
+    }
+    uint8_t k = (uint8_t)(j - i) > 4u ? (uint8_t)(j - 4u) : i;
+    uint32_t window = p->window;
+    for (; k < j; k++) {
+        window = (window << 8) | bytes[k];
+    }
+    p->window = window;
+    p->counters.bytes_skipped = (uint16_t)(p->counters.bytes_skipped + (uint8_t)(j - i));
+    return j;
+}
+
+uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_event *event)
+{
+    uint8_t i = 0;
+    while (i < n) {
+        if (p->state == ST_SEEK) {
+            i = seek_run(p, bytes, i, n);
+            if (i >= n) {
+                break;
+            }
+        }
+        const uint8_t fast = p->fast;
+        if (PROTO_WITH_FAST_PATH &&
+            (fast == FAST_CHECK || fast == FAST_INT || fast == FAST_FRAC) &&
+            p->length < PROTO_BLOCK_MAX - 1u) {
+            i = digit_run(p, bytes, i, n);
+            if (i >= n) {
+                break;
+            }
+        }
+        const proto_event ev = proto_feed(p, bytes[i++]);
+        if (ev != PROTO_EV_NONE) {
+            *event = ev;
+            return i;
+        }
+    }
+    *event = PROTO_EV_NONE;
+    return i;
 }
 
 /* ---- writing -------------------------------------------------------------- */

@@ -20,6 +20,11 @@
 #define PROTO_MAX_STAGES 4u
 #endif
 #define PROTO_TT_MAX 24u            /* characters of the DATA time stamp kept */
+/* 0: no proto_skip_block (and no blocks_skipped counter): the parser's state
+ * as before it, byte for byte (the images without the line-rate code). */
+#ifndef PROTO_WITH_SKIP
+#define PROTO_WITH_SKIP 1
+#endif
 
 /* Field indices of DATA (after the header; 0 = T). */
 enum {
@@ -106,6 +111,9 @@ typedef struct {
     uint16_t blocks_ok;
     uint16_t dropped[PROTO_ERR_COUNT];  /* by reason; [0] unused */
     uint16_t bytes_skipped;             /* outside any block */
+#if PROTO_WITH_SKIP
+    uint16_t blocks_skipped;            /* by proto_skip_block (not in DIAG) */
+#endif
 } proto_counters;
 
 /* Number being converted: a few bytes of state, no text kept. */
@@ -148,6 +156,12 @@ typedef struct {
 /* Resets everything, and converts every DATA field again. */
 void proto_init_parser(proto_parser *p);
 proto_event proto_feed(proto_parser *p, uint8_t byte);
+/* proto_feed() over bytes[0..n-1], stopping after the first byte that gives
+ * an event (in *event; PROTO_EV_NONE when all n gave none). Returns how
+ * many bytes it took. The same events and state as proto_feed() byte by
+ * byte; runs of digits are taken in a loop that keeps the number in
+ * registers (at 1000000 baud there are about 100 cycles a byte left). */
+uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_event *event);
 
 /* Which DATA fields are converted to float, one bit per PROTO_DATA_* index.
  * A field outside the mask is still checked as a number (a bad one drops the
@@ -158,6 +172,14 @@ proto_event proto_feed(proto_parser *p, uint8_t byte);
 #define PROTO_FIELD(index) ((uint32_t)1u << (index))
 #define PROTO_DATA_ALL (PROTO_FIELD(PROTO_DATA_FIELDS) - 1u)
 void proto_set_data_fields(proto_parser *p, uint32_t mask);
+/* Gives up the block being read (counted in blocks_skipped, not as an
+ * error): its remaining bytes are skipped like any text between blocks and
+ * the parser resynchronises at the next header. For a shell that is too far
+ * behind the line to answer the block: skipping costs a fraction of parsing.
+ * Nothing happens between blocks. */
+#if PROTO_WITH_SKIP
+void proto_skip_block(proto_parser *p);
+#endif
 
 /* Writing. A sink takes one byte; false means it had no room (the writer
  * stops and returns false). */
