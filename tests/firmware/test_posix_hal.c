@@ -699,6 +699,67 @@ static void test_virtual_clock_runs_the_ticks_due_and_answers_each_tick(void **s
     close_virtual_clock(to_box, from_box, ends);
 }
 
+/* One TICK to t_us and its ACT line. */
+static void tick_to(int to_box, int from_box, unsigned long t_us, char *line, size_t n)
+{
+    char tick[64];
+    int len = snprintf(tick, sizeof tick, "TICK,%lu,0,0,0,0,0,9.80665,25\n", t_us);
+    assert_int_equal(write(to_box, tick, (size_t)len), (ssize_t)len);
+    for (int i = 0; i < 4 && hal_tick_take() != 0; i++) {
+    }
+    hal_tick_done();
+    read_line(from_box, line, n);
+}
+
+/* The ACT line shows the pulses as the AVR's sequencer puts them on the
+ * pins (hal/avr/timer1.c, docs/hardware.md): frames of 20 ms from 50 us,
+ * channel k's pulse starting after the widths of channels 0..k-1, each
+ * taking the width last written as it starts. The times below are worked
+ * out by hand from that schedule. */
+static void test_virtual_clock_shows_pulses_at_the_sequencers_slots(void **state)
+{
+    (void)state;
+    int to_box, from_box, ends[2];
+    char line[128];
+    open_virtual_clock(&to_box, &from_box, ends);
+    hal_servo_write_us(2, 2000);
+    /* frame 0: ch0 at 50, ch1 at 1550, ch2 at 3050: not yet at 1000 us */
+    tick_to(to_box, from_box, 1000, line, sizeof line);
+    assert_string_equal(line, "ACT,1000,1500,1500,1500,1500,0.000000,0.000000");
+    assert_int_equal(hal_posix_servo_us(2), 2000); /* what the law wrote */
+    tick_to(to_box, from_box, 3049, line, sizeof line);
+    assert_string_equal(line, "ACT,3049,1500,1500,1500,1500,0.000000,0.000000");
+    tick_to(to_box, from_box, 3050, line, sizeof line);
+    assert_string_equal(line, "ACT,3050,1500,1500,2000,1500,0.000000,0.000000");
+    /* ch3 starts after ch2's 2000 us, at 5050; ch0 at the next frame, 20050 */
+    hal_servo_write_us(0, 2000);
+    hal_servo_write_us(3, 1000);
+    tick_to(to_box, from_box, 5049, line, sizeof line);
+    assert_string_equal(line, "ACT,5049,1500,1500,2000,1500,0.000000,0.000000");
+    tick_to(to_box, from_box, 5050, line, sizeof line);
+    assert_string_equal(line, "ACT,5050,1500,1500,2000,1000,0.000000,0.000000");
+    tick_to(to_box, from_box, 20049, line, sizeof line);
+    assert_string_equal(line, "ACT,20049,1500,1500,2000,1000,0.000000,0.000000");
+    tick_to(to_box, from_box, 20050, line, sizeof line);
+    assert_string_equal(line, "ACT,20050,2000,1500,2000,1000,0.000000,0.000000");
+    /* frame 1: ch1 at 22050 (after ch0's new 2000 us) */
+    hal_servo_write_us(1, 1000);
+    tick_to(to_box, from_box, 22049, line, sizeof line);
+    assert_string_equal(line, "ACT,22049,2000,1500,2000,1000,0.000000,0.000000");
+    tick_to(to_box, from_box, 22050, line, sizeof line);
+    assert_string_equal(line, "ACT,22050,2000,1000,2000,1000,0.000000,0.000000");
+    /* many frames at once: every channel has taken its width, and the
+     * schedule goes on from the frame in progress (the 5th, 100050) */
+    hal_servo_write_us(0, 1000);
+    hal_servo_write_us(3, 2000);
+    tick_to(to_box, from_box, 100049, line, sizeof line);
+    assert_string_equal(line, "ACT,100049,1000,1000,2000,2000,0.000000,0.000000");
+    hal_servo_write_us(0, 1700);
+    tick_to(to_box, from_box, 100050, line, sizeof line);
+    assert_string_equal(line, "ACT,100050,1700,1000,2000,2000,0.000000,0.000000");
+    close_virtual_clock(to_box, from_box, ends);
+}
+
 static void test_virtual_clock_stands_still_between_ticks(void **state)
 {
     (void)state;
@@ -757,6 +818,7 @@ int main(void)
         T(test_tick_line_parses),
         T(test_readback_specs),
         T(test_virtual_clock_runs_the_ticks_due_and_answers_each_tick),
+        T(test_virtual_clock_shows_pulses_at_the_sequencers_slots),
         T(test_virtual_clock_serves_earlier_bytes_first),
         T(test_virtual_clock_stands_still_between_ticks),
     };

@@ -7,9 +7,14 @@
  * next channel's and moves OCR1A on by that pulse width; after channel 3 it
  * waits for the end of the frame. No OC1x pin output and no TOP register is
  * involved, so none of simavr 1.6's Timer1 PWM traps apply
- * (docs/hardware.md). Pulse widths are double-buffered: a write goes to the
- * pending set, and the ISR takes the pending set only at a frame start, so
- * a pulse in progress never changes.
+ * (docs/hardware.md). A write goes to the channel's pending width, and the
+ * ISR takes it when that channel's next pulse starts, so a pulse in
+ * progress never changes and a new width shows within one frame (0 to
+ * 20 ms, 10 ms on average): taking the whole set at the frame's gap, as
+ * this sequencer once did, added another 12 to 16 ms plus the channel's
+ * place in the frame, about 27 ms on average, and that lag alone made the
+ * valve limit cycle of the 6-DOF ascent half again as large under simavr
+ * as in SIL (docs/physical-loop.md, "Results").
  */
 #include <avr/interrupt.h>
 #include <avr/io.h>
@@ -32,13 +37,12 @@
 static const uint8_t servo_bits[BOARD_SERVO_COUNT] = BOARD_SERVO_PORTB_BITS;
 
 static volatile uint32_t t1_overflows;
-/* Pending pulse widths in ticks (main loop writes, ISR reads at frame start). */
+/* Pending pulse widths in ticks (main loop writes, the ISR reads each one
+ * as its channel's pulse starts). */
 static volatile uint16_t servo_pending[BOARD_SERVO_COUNT];
-static volatile bool servo_pending_new;
 /* ISR-only state. */
 static uint8_t servo_mask[BOARD_SERVO_COUNT]; /* PORTB mask of each channel */
 static uint8_t servo_all;                     /* all four */
-static uint16_t servo_active[BOARD_SERVO_COUNT];
 static uint8_t servo_slot;          /* pulse that starts at the next compare; COUNT: the gap */
 static uint8_t servo_next_portb;    /* servo bits to show at the next compare */
 static uint16_t servo_frame_start;  /* OCR1A value of the next frame start */
@@ -60,7 +64,6 @@ void hal_avr_timer1_init(void)
         servo_mask[ch] = (uint8_t)(1u << servo_bits[ch]);
         servo_all |= servo_mask[ch];
         servo_pending[ch] = servo_ticks(BOARD_SERVO_NEUTRAL_US);
-        servo_active[ch] = servo_pending[ch];
     }
     PORTB &= (uint8_t)~servo_all;
     DDRB |= servo_all;
@@ -92,20 +95,15 @@ ISR(TIMER1_COMPA_vect)
     PORTB = (uint8_t)((PORTB & (uint8_t)~servo_all) | servo_next_portb);
     uint16_t now = OCR1A;
     if (servo_slot < BOARD_SERVO_COUNT) {
-        OCR1A = (uint16_t)(now + servo_active[servo_slot]);
+        /* This channel's pulse has begun: its width is the latest written,
+         * fixed until the pulse ends (an ISR reads it whole). */
+        OCR1A = (uint16_t)(now + servo_pending[servo_slot]);
         servo_slot++;
     } else {
-        /* The gap has begun: schedule the next frame, and take the pending
-         * widths now, between frames, so no pulse is ever torn. */
+        /* The gap has begun: schedule the next frame. */
         servo_frame_start = (uint16_t)(servo_frame_start + (uint16_t)T1_FRAME_TICKS);
         OCR1A = servo_frame_start;
         servo_slot = 0;
-        if (servo_pending_new) {
-            for (uint8_t ch = 0; ch < BOARD_SERVO_COUNT; ch++) {
-                servo_active[ch] = servo_pending[ch];
-            }
-            servo_pending_new = false;
-        }
     }
     servo_next_portb = servo_slot < BOARD_SERVO_COUNT ? servo_mask[servo_slot] : 0u;
 }
@@ -136,6 +134,5 @@ void hal_servo_write_us(uint8_t ch, uint16_t pulse_us)
     uint16_t ticks = servo_ticks(pulse_us);
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
         servo_pending[ch] = ticks;
-        servo_pending_new = true;
     }
 }
