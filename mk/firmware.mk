@@ -16,10 +16,10 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # Per application and MCU, AVR only (the native build keeps the defaults):
 # the launcher on the 168 trades speed it does not need at 115200 baud for
 # room (docs/control.md): no digit fast path in the parser, the reply worked
-# out at the terminator, a PD law, a 32 B TX ring (its stack needs the RAM),
-# and the cold flags on every file.
+# out at the terminator, a PD law, no aiding of the thrust axis from DATA,
+# a 32 B TX ring (its stack needs the RAM), and the cold flags on every file.
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
-                               -DBOARD_UART_TX_RING=32u
+                               -DLAUNCHER_WITH_AIDING=0 -DBOARD_UART_TX_RING=32u
 AVR_HOT_launcher_atmega168 := none   # a pattern no file matches
 FW_AVR_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/avr/*.c)
 FW_POSIX_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/posix/*.c)

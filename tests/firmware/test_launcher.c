@@ -1,7 +1,8 @@
 /* test_launcher.c: the launcher law on the host (control/law_launcher.c):
  * the pad, the gyro bias, lift-off, and the valves the law opens for a
  * rate, worked out by hand from its parameters (law_launcher.h):
- * PID u = KP e - KD w + integral, roll with every gain times 0.5, the
+ * PID u = KP e - KD w + integral, roll with every gain times 0.5 on its
+ * rate alone (the roll angle is not held), the
  * Schmitt trigger on at |u| > 0.25, and the mixer's nozzles (0: -y, 1: +x,
  * 2: +y, 3: -x; even nozzles roll +z, odd ones -z). */
 #include <math.h>
@@ -139,7 +140,7 @@ static void test_pitch_program_reference_fires_the_pitching_nozzle(void **state)
     (void)state;
     pad_then_liftoff();
     /* at 15 km the program wants 15 deg towards x_b (about +y_b): the error
-     * e_y = 2 sin(7.5 deg) = 0.261, u = 8 e_y = 2.1 > 0.25: +y, nozzle 2 */
+     * e_y = sin(15 deg) = 0.259, u = 8 e_y = 2.07 > 0.25: +y, nozzle 2 */
     data[PROTO_DATA_EA] = 15000.0f;
     (void)data_step();
     tick(0.0f, 0.0f, 0.0f, 16.3f);
@@ -164,6 +165,80 @@ static void test_estimate_follows_the_gyros(void **state)
         assert_near(c.dir[i], cos(0.1) * (double)up.c[i] + sin(0.1) * (double)toward.c[i], 2e-5);
     }
 }
+
+/* The roll angle is not held (LAUNCHER_ROLL_ERROR_SCALE 0): 1 s at
+ * 0.1 rad/s about z_b leaves the estimate rolled 0.1 rad off the reference,
+ * u_z = 0.5 (8 (0 x -0.1) - 4 (0.1)) = -0.2 while it turns and 0 after: no
+ * valve opens (holding the roll, 0.5 (8 (-0.1)) = -0.4 would open one). */
+static void test_a_roll_angle_alone_opens_no_valve(void **state)
+{
+    (void)state;
+    pad_then_liftoff();
+    for (int i = 0; i < 250; i++) {
+        tick(0.0f, 0.0f, 0.1f, 16.3f);
+        assert_valves(1000, 1000, 1000, 1000);
+    }
+    tick(0.0f, 0.0f, 0.0f, 16.3f);
+    assert_valves(1000, 1000, 1000, 1000);
+}
+
+#if LAUNCHER_WITH_AIDING
+/* z_b tilted 0.1 rad towards the heading by the gyros (as in
+ * test_estimate_follows_the_gyros), then the next DATA, 0.05 s on. */
+static void tilt_then_data(const float v_next[3])
+{
+    pad_then_liftoff();
+    for (int i = 0; i < 250; i++) {
+        tick(0.0f, 0.1f, 0.0f, 16.3f);
+    }
+    data[PROTO_DATA_T] = 0.05f;
+    data[PROTO_DATA_EG] = 9.8f;
+    for (int i = 0; i < 3; i++) {
+        data[PROTO_DATA_EVRX + i] = v_next[i];
+    }
+    (void)data_step();
+    data[PROTO_DATA_T] = 0.1f;
+}
+
+static void assert_tilt(const law_ctrl *c, double angle)
+{
+    guidance_params g = guidance_params_from_init(0.0f, 15000.0f, 91000.0f, 15.0f, 88.0f, 87.2f);
+    const vec3 to_centre = {{(float)pos[0], (float)pos[1], (float)pos[2]}};
+    vec3 up, toward;
+    assert_true(guidance_local_axes(&g, &to_centre, &up, &toward));
+    for (int i = 0; i < 3; i++) {
+        assert_near(c->dir[i], cos(angle) * (double)up.c[i] + sin(angle) * (double)toward.c[i], 2e-5);
+    }
+}
+
+/* A steady velocity under 9.8 m/s^2 of gravity: the specific force is
+ * 9.8 m/s^2 straight up (a thrust along the vertical), so the estimate's
+ * z_b turns 10 % of the way onto it: a turn of 2 atan(0.05 sin 0.1) about
+ * the axis z x up, from 0.1 rad to 0.1 - 0.0099833 = 0.0900167 rad. */
+static void test_a_burn_seen_in_data_turns_the_estimate_onto_the_thrust(void **state)
+{
+    (void)state;
+    const float still[3] = {0.0f, 0.0f, 0.0f};
+    tilt_then_data(still);
+    const law_ctrl c = data_step();
+    assert_tilt(&c, 0.1 - 2.0 * atan(0.05 * sin(0.1)));
+}
+
+/* Free fall (the velocity changes by g dt towards the centre): no specific
+ * force, nothing to see, the estimate stays 0.1 rad off the vertical. */
+static void test_a_coast_seen_in_data_leaves_the_estimate(void **state)
+{
+    (void)state;
+    const double r = sqrt(pos[0] * pos[0] + pos[1] * pos[1] + pos[2] * pos[2]);
+    float fall[3];
+    for (int i = 0; i < 3; i++) {
+        fall[i] = (float)(9.8 * 0.05 * pos[i] / r);
+    }
+    tilt_then_data(fall);
+    const law_ctrl c = data_step();
+    assert_tilt(&c, 0.1);
+}
+#endif
 
 static void test_samples_before_liftoff_while_unsteady_are_not_bias(void **state)
 {
@@ -242,6 +317,11 @@ int main(void)
         T(test_a_short_jolt_is_not_a_liftoff),
         T(test_a_balloon_drop_is_a_liftoff),
         T(test_lost_imu_closes_the_valves),
+        T(test_a_roll_angle_alone_opens_no_valve),
+#if LAUNCHER_WITH_AIDING
+        T(test_a_burn_seen_in_data_turns_the_estimate_onto_the_thrust),
+        T(test_a_coast_seen_in_data_leaves_the_estimate),
+#endif
     };
 #undef T
     return cmocka_run_group_tests(tests, NULL, NULL);

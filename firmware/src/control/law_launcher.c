@@ -35,6 +35,10 @@ static struct {
     uint16_t valve_us[BOARD_SERVO_COUNT];
     uint8_t unsteady_ticks;   /* consecutive ticks away from 1 g */
     bool flying;
+#if LAUNCHER_WITH_AIDING
+    vec3 aid_v;               /* the last DATA's velocity and time */
+    float aid_t;
+#endif
 } s_law;
 
 uint8_t law_last_data_field(void)
@@ -47,7 +51,14 @@ uint32_t law_data_fields(void)
     /* the masses (mission) and the pitch program's position and altitude */
     return PROTO_FIELD(PROTO_DATA_M) | PROTO_FIELD(PROTO_DATA_MT) | PROTO_FIELD(PROTO_DATA_MF) |
            PROTO_FIELD(PROTO_DATA_EX) | PROTO_FIELD(PROTO_DATA_EY) | PROTO_FIELD(PROTO_DATA_EZ) |
-           PROTO_FIELD(PROTO_DATA_EA);
+           PROTO_FIELD(PROTO_DATA_EA)
+#if LAUNCHER_WITH_AIDING
+           /* the thrust axis from the trajectory (law_accept) */
+           | PROTO_FIELD(PROTO_DATA_T) | PROTO_FIELD(PROTO_DATA_EG) |
+           PROTO_FIELD(PROTO_DATA_EVRX) | PROTO_FIELD(PROTO_DATA_EVRY) |
+           PROTO_FIELD(PROTO_DATA_EVRZ)
+#endif
+        ;
 }
 
 uint32_t law_tick_period_us(void)
@@ -123,20 +134,29 @@ static bool launcher_reference(const float *f, quat *out)
     return true;
 }
 
-/* The rotation from the estimate to the reference in body axes, as
- * 2 sin(angle / 2) times the axis (radians for small angles): the vector
- * part of estimate* (x) reference, the short way round. */
+/* The pointing error in body axes: the turn that takes the estimate's z_b
+ * onto the reference's, z_b x r with r the reference's z_b in the
+ * estimate's body axes, sin(angle) times the axis (radians for small
+ * angles; past 90 deg its length falls again, but KP sin(angle) stays a
+ * full command, above 1, up to 173 deg). It has no
+ * roll part: the roll angle is not held (docs/control.md), and a pointing
+ * error taken from the whole rotation would turn with half the roll
+ * between the two, firing the wrong nozzles once the roll has drifted. */
 static void launcher_error(float error[3])
 {
-    quat conj = s_law.attitude, e;
+    /* r = (estimate* x reference) z_b: the reference's z_b seen from the
+     * estimate */
+    quat conj = s_law.attitude, turn;
     for (uint8_t i = 1; i < 4; i++) {
         conj.c[i] = -conj.c[i];
     }
-    quat_mul(&conj, &s_law.reference, &e);
-    const float k = e.c[0] < 0.0f ? -2.0f : 2.0f;
-    for (uint8_t i = 0; i < 3; i++) {
-        error[i] = k * e.c[1 + i];
-    }
+    quat_mul(&conj, &s_law.reference, &turn);
+    const vec3 z_body = {{0.0f, 0.0f, 1.0f}};
+    vec3 r;
+    quat_rotate(&turn, &z_body, &r);
+    error[0] = -r.c[1];
+    error[1] = r.c[0];
+    error[2] = 0.0f;
 }
 
 LAW_NOINLINE void law_compute(const float *f, law_ctrl *out)
@@ -160,10 +180,53 @@ LAW_NOINLINE void law_compute(const float *f, law_ctrl *out)
     memcpy(out->dir, z.c, sizeof out->dir);
 }
 
+#if LAUNCHER_WITH_AIDING
+/* The thrust axis from DATA (docs/control.md, "Aiding"): while the engine
+ * burns, the specific force the trajectory shows, the velocity's change
+ * since the last DATA less gravity, lies along z_b (the engine's axis; drag
+ * and the nozzles are small beside the thrust). The estimate is turned, in
+ * the simulator frame, a fraction LAUNCHER_AID_GAIN of the way from its z_b
+ * onto that direction: the gyros' drift in pitch and yaw is taken out in
+ * every burn. Roll is not seen so, and in a coast nothing is corrected. */
+LAW_NOINLINE static void launcher_aid(const float *f)
+{
+    const vec3 v = {{f[PROTO_DATA_EVRX], f[PROTO_DATA_EVRY], f[PROTO_DATA_EVRZ]}};
+    const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+    const float dt = f[PROTO_DATA_T] - s_law.aid_t;
+    vec3 accel, down;
+    vec3_combine(&v, 1.0f, &s_law.aid_v, -1.0f, &accel);
+    s_law.aid_v = v;
+    s_law.aid_t = f[PROTO_DATA_T];
+    if (!s_law.flying || !(dt > 0.0f && dt < LAUNCHER_AID_MAX_DT_S) ||
+        !vec3_normalize(&to_centre, 1.0f, &down)) {
+        return;
+    }
+    /* specific force = dv/dt - g down; its direction only */
+    vec3_combine(&accel, 1.0f / dt, &down, -f[PROTO_DATA_EG], &accel);
+    if (!vec3_normalize(&accel, LAUNCHER_AID_MIN_FORCE, &accel)) {
+        return; /* coasting (or no numbers): nothing to see */
+    }
+    const vec3 z_body = {{0.0f, 0.0f, 1.0f}};
+    vec3 z, axis;
+    quat_rotate(&s_law.attitude, &z_body, &z);
+    vec3_cross(&z, &accel, &axis); /* sin(angle) about the turn's axis */
+    quat turn = {{1.0f, 0.0f, 0.0f, 0.0f}};
+    for (uint8_t i = 0; i < 3; i++) {
+        turn.c[1 + i] = (0.5f * LAUNCHER_AID_GAIN) * axis.c[i];
+    }
+    const quat q = s_law.attitude;
+    quat_mul(&turn, &q, &s_law.attitude);
+    quat_normalize(&s_law.attitude);
+}
+#endif
+
 LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
 {
     const mission_command cmd = {.st = ctrl->st, .nt = ctrl->nt, .rt = ctrl->rt};
     mission_accept(&s_law.mission, cmd);
+#if LAUNCHER_WITH_AIDING
+    launcher_aid(f);
+#endif
     if (!s_law.flying) {
         (void)launcher_pad_attitude(f, &s_law.attitude);
     }
@@ -199,7 +262,11 @@ LAW_NOINLINE static void launcher_fly(const float rate[3], float dt_s)
     /* Built in code, not tables: a const table costs RAM on the AVR. Roll
      * uses the same gains on a scaled error and rate, which is the PID
      * with every gain scaled. */
-    const pid_gains gains = {LAUNCHER_KP, LAUNCHER_KI, LAUNCHER_KD, LAUNCHER_I_LIMIT, 1.0f};
+    pid_gains gains = {LAUNCHER_KP, LAUNCHER_KI, LAUNCHER_KD, LAUNCHER_I_LIMIT, 1.0f};
+    if (s_law.mission.last.nt > 1u) { /* the upper stage alone: other authority */
+        gains.kp = LAUNCHER_KP_UPPER;
+        gains.kd = LAUNCHER_KD_UPPER;
+    }
     const modulator_params mod = {LAUNCHER_MOD_ON, LAUNCHER_MOD_OFF, LAUNCHER_MIN_ON_TICKS};
     int8_t axis[3];
     for (uint8_t i = 0; i < 3; i++) {

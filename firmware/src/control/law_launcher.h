@@ -11,11 +11,28 @@
 
 /* Pitch and yaw (x_b, y_b): full command at 1/KP rad = 7.2 deg of error;
  * KD/KP = 0.5 s is the switching line's time constant. */
+#ifndef LAUNCHER_KP
 #define LAUNCHER_KP 8.0f                /* 1/rad */
+#endif
+#ifndef LAUNCHER_KI
 #define LAUNCHER_KI 0.5f                /* 1/(rad s) */
+#endif
+#ifndef LAUNCHER_KD
 #define LAUNCHER_KD 4.0f                /* s/rad */
+#endif
+/* After separation (Nt > 1): the upper stage alone. */
+#ifndef LAUNCHER_KP_UPPER
+#define LAUNCHER_KP_UPPER LAUNCHER_KP
+#endif
+#ifndef LAUNCHER_KD_UPPER
+#define LAUNCHER_KD_UPPER LAUNCHER_KD
+#endif
 /* Roll (z_b): the same shape at half the gains (a smaller, alternating torque). */
 #define LAUNCHER_ROLL_SCALE 0.5f
+/* Roll's angle is no part of the pointing (z_b), and holding it costs the
+ * pitch and yaw loops dearly (each roll pulse kicks them about 100 times
+ * harder than it rolls): the roll loop damps the roll rate alone, on past
+ * 0.25 / (0.5 KD) = 0.125 rad/s (docs/control.md). */
 #define LAUNCHER_I_LIMIT 0.3f           /* the integral term alone may pass the 0.25 on threshold: it holds a steady torque */
 
 /* Schmitt trigger: on above 0.25, off below 0.1, at least 40 ms on (two
@@ -30,6 +47,19 @@
 #define LAUNCHER_PULSE_PAIR_US 2000u
 #define LAUNCHER_PULSE_ROLL_US 2000u
 #define LAUNCHER_ROLL_ALTERNATE_TICKS 10u /* 40 ms per nozzle */
+
+/* Aiding (law_accept): each DATA while the specific force the trajectory
+ * shows is above 2 m/s^2 (a burning engine), the estimate's z_b turns 10 %
+ * of the way onto it: a time constant of 10 DATA (0.5 s at 20 Hz). DATA
+ * more than 0.5 s apart (lost blocks) are not differenced. */
+#ifndef LAUNCHER_WITH_AIDING
+#define LAUNCHER_WITH_AIDING 1
+#endif
+#ifndef LAUNCHER_AID_GAIN
+#define LAUNCHER_AID_GAIN 0.1f
+#endif
+#define LAUNCHER_AID_MIN_FORCE 2.0f     /* m/s^2 */
+#define LAUNCHER_AID_MAX_DT_S 0.5f
 
 /* Lift-off: |specific force| more than 2.5 m/s^2 away from g0 for 5 ticks. */
 #define LAUNCHER_G0 9.80665f
