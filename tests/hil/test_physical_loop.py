@@ -76,9 +76,14 @@ def test_the_simavr_latency_is_the_lines_time(bench_runs):
 
 
 def test_the_ascent_in_sil_and_simavr_agrees(tmp_path):
-    # The balloon release, 15 s: the same attitude history within the tolerance.
-    (sa, a), (sb, b) = (_fly(ASCENT, spec, tmp_path, duration=15.0) for spec in ("sil", "simavr"))
+    # The balloon release, 60 s: through the maximum q (0.46 kPa at 45 s)
+    # and past 55 s, where the two loops once parted (the AVR's servo
+    # sequencer then showed a new width ~27 ms late, SIL at once; both now
+    # show it at the channel's next pulse, docs/physical-loop.md). The same
+    # attitude history within the tolerance, the same altitude within 20 m.
+    (sa, a), (sb, b) = (_fly(ASCENT, spec, tmp_path, duration=60.0) for spec in ("sil", "simavr"))
     n = min(len(a["t"]), len(b["t"]))
+    assert a["t"][n - 1] >= 59.9
     assert np.max(np.abs(a["pitch_deg"][:n] - b["pitch_deg"][:n])) < HISTORY_TOLERANCE_DEG
     assert abs(a["altitude"][n - 1] - b["altitude"][n - 1]) < 20.0
     assert sa["attitude_error_deg"]["max"] < 5.0 and sb["attitude_error_deg"]["max"] < 5.0
