@@ -66,7 +66,7 @@ test: deps
 	@$(MAKE) --no-print-directory firmware MCU=atmega168
 	@$(MAKE) --no-print-directory firmware native APP=launcher
 	@$(MAKE) --no-print-directory test-firmware test-fuzz test-host test-hil
-	@# Last: the tightest fit, 34 B to spare (docs/control.md).
+	@# Last: the tightest fit, 42 B to spare (docs/control.md).
 	@$(MAKE) --no-print-directory firmware MCU=atmega168 APP=launcher
 
 clean:

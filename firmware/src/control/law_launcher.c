@@ -144,18 +144,17 @@ static bool launcher_reference(const float *f, quat *out)
  * between the two, firing the wrong nozzles once the roll has drifted. */
 static void launcher_error(float error[3])
 {
-    /* r = (estimate* x reference) z_b: the reference's z_b seen from the
-     * estimate */
-    quat conj = s_law.attitude, turn;
+    /* t = estimate* x reference; r = t z_b t*, whose x and y are
+     * 2 (xz + wy) and 2 (yz - wx) (written out: no rotation call, no
+     * vectors on the 168's tight stack) */
+    quat conj = s_law.attitude, t;
     for (uint8_t i = 1; i < 4; i++) {
         conj.c[i] = -conj.c[i];
     }
-    quat_mul(&conj, &s_law.reference, &turn);
-    const vec3 z_body = {{0.0f, 0.0f, 1.0f}};
-    vec3 r;
-    quat_rotate(&turn, &z_body, &r);
-    error[0] = -r.c[1];
-    error[1] = r.c[0];
+    quat_mul(&conj, &s_law.reference, &t);
+    const float w = t.c[0], x = t.c[1], y = t.c[2], z = t.c[3];
+    error[0] = 2.0f * (w * x - y * z);
+    error[1] = 2.0f * (x * z + w * y);
     error[2] = 0.0f;
 }
 
