@@ -157,7 +157,8 @@ def test_one_valve_spins_the_upper_stage_by_its_torque(wikilauncher):
     summary = sim.summary()
     assert summary["valve_duty"][0] == pytest.approx(0.4175 / 0.5, rel=1e-9)
     assert summary["valve_duty"][1:] == [0.0, 0.0, 0.0]
-    assert summary["gas_used_kg"] == pytest.approx(0.4175 * n.gas.flow(3.0e6), rel=1e-9)
+    flow = n.gas.flow(wikilauncher.rigid.feed_after_separation_pa)
+    assert summary["gas_used_kg"] == pytest.approx(0.4175 * flow, rel=1e-9)
 
 
 def test_estimate_error_is_logged_against_the_truth(wikilauncher):
