@@ -77,9 +77,12 @@ def test_virtual_clock_answers_each_tick_and_opens_the_valve_on_time() -> None:
         # Box ticks at 4 ms multiples: the first away from 1 g is 508 ms, the
         # fifth (lift-off, and the first flying tick) 524 ms. KD w = 0.1991;
         # KP w dt = 0.001593 a tick; u < -0.25 from the 32nd flying tick,
-        # 524 + 31 * 4 = 648 ms, first shown by the TICK at 650 ms.
+        # 524 + 31 * 4 = 648 ms. Channel 0's pulse starts each frame, at
+        # 0.05 + 20 k ms (the AVR's sequencer, docs/hardware.md): the width
+        # written at 648 ms shows from 660.05 ms, first seen by the TICK at
+        # 665 ms.
         assert 4 * W_READ < 0.25 and 8 * W_READ * 0.004 * 31 + 4 * W_READ < 0.25
-        assert opened_at == 650_000
+        assert opened_at == 665_000
     finally:
         box.close()
 
@@ -94,7 +97,11 @@ def test_virtual_clock_stands_still_without_ticks() -> None:
                              b"567.151258333333, 121, 3.468, .3468, 57.0093253333333, 3, .02\n")
         box.proc.stdin.flush()
         act = box.tick(1000, (0.0, 0.0, 0.0), G0)
-        assert act == ["ACT", "1000", "1000", "1000", "1000", "1000", "0.000000", "0.000000"]
+        # the law's closed valves on channel 0, whose first pulse starts at
+        # 50 us; channels 1..3 start theirs at 1050, 2050 and 3050 us (after
+        # the widths before them), so at 1000 us they still show the
+        # start-up's 1500 us
+        assert act == ["ACT", "1000", "1000", "1500", "1500", "1500", "0.000000", "0.000000"]
     finally:
         box.close()
 
