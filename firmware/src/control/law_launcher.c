@@ -6,9 +6,11 @@
  * Inner loop (250 Hz on the HAL's tick): on the pad the gyro bias is
  * calibrated and the attitude is the local vertical and the launch heading;
  * from lift-off (the accelerometer leaves 1 g) the gyros propagate the
- * attitude quaternion, its error against the reference drives one PID per
- * body axis, a Schmitt trigger with a minimum on-time makes each axis
- * on-off, and the mixer opens the valves. */
+ * attitude quaternion, its pointing error against the reference drives
+ * one PID per lateral axis (roll: its rate alone), a Schmitt trigger with a
+ * minimum on-time makes each axis on-off, and the mixer opens the valves.
+ * During burns each DATA's velocity change also aids the estimate's thrust
+ * axis (LAUNCHER_WITH_AIDING). */
 #include "control/law.h"
 
 #include <math.h>
@@ -259,8 +261,8 @@ LAW_NOINLINE static void launcher_fly(const float rate[3], float dt_s)
     float error[3];
     launcher_error(error);
     /* Built in code, not tables: a const table costs RAM on the AVR. Roll
-     * uses the same gains on a scaled error and rate, which is the PID
-     * with every gain scaled. */
+     * uses the same gains on its scaled rate (its error is 0: the roll
+     * angle is not held). */
     pid_gains gains = {LAUNCHER_KP, LAUNCHER_KI, LAUNCHER_KD, LAUNCHER_I_LIMIT, 1.0f};
     if (s_law.mission.last.nt > 1u) { /* the upper stage alone: other authority */
         gains.kp = LAUNCHER_KP_UPPER;
