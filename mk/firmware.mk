@@ -22,8 +22,8 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # Per application and MCU, AVR only (the native build keeps the defaults):
 # the launcher on the 168 trades speed it does not need at 115200 baud for
 # room (docs/control.md): no digit fast path in the parser, the reply worked
-# out at the terminator, a PD law, a 32 B TX ring (its stack needs the RAM),
-# and the cold flags on every file.
+# out at the terminator, a PD law, no aiding of the thrust axis from DATA,
+# a 32 B TX ring (its stack needs the RAM), and the cold flags on every file.
 # The line-rate code (docs/protocol.md, "Line rate": the RX interrupt's
 # assembly fast path, signs, exponents and commas on the fast path, the
 # multiply formatter, the busy skip, the bytes a run at a time, the reply in
@@ -41,7 +41,7 @@ AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY
 # The satellite takes one DATA a second: none of the line-rate code.
 AVR_DEFS_satellite_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
-                               -DBOARD_UART_TX_RING=32u $(AVR_DEFS_LINE_RATE_OFF)
+                               -DLAUNCHER_WITH_AIDING=0 -DBOARD_UART_TX_RING=32u $(AVR_DEFS_LINE_RATE_OFF)
 AVR_HOT_launcher_atmega168 := none   # a pattern no file matches
 FW_AVR_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/avr/*.c)
 FW_POSIX_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/posix/*.c)

@@ -136,6 +136,20 @@ int16_t hal_uart_read(void)
     return inproc.in[inproc.in_pos++];
 }
 
+/* The bytes hal_uart_read() would give, a run (at most 255) at a time. */
+uint8_t hal_uart_rx_peek(const uint8_t **bytes)
+{
+    const uint32_t left = inproc.in_len - inproc.in_pos;
+    *bytes = &inproc.in[inproc.in_pos];
+    return left > UINT8_MAX ? UINT8_MAX : (uint8_t)left;
+}
+
+void hal_uart_rx_take(uint8_t n)
+{
+    const uint32_t left = inproc.in_len - inproc.in_pos;
+    inproc.in_pos += n < left ? n : left;
+}
+
 bool hal_uart_rx_can_wait(uint16_t cycles)
 {
     (void)cycles;
