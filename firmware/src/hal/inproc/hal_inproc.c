@@ -14,6 +14,7 @@
 #include "app/app.h"
 #include "board.h"
 #include "hal/hal.h"
+#include "hal/posix/servo_seq.h"
 #include "hal/posix/vbus.h"
 #include "hal/ring.h"
 
@@ -23,6 +24,9 @@
 
 #define INPROC_WALL_TICKS_MAX 4u    /* wall clock: ticks run at once after a stall */
 #define INPROC_POLL_SLACK 16u       /* polls beyond the bytes or ticks to serve */
+
+/* The AVR's first servo frame starts 50 us after start-up (as the posix HAL). */
+#define INPROC_SERVO_FIRST_FRAME_US 50u
 
 static struct {
     struct timespec start;
@@ -39,6 +43,7 @@ static struct {
     posix_vbus bus;
     bool have_sample;
     uint16_t servo_us[BOARD_SERVO_COUNT];
+    servo_seq servo_pins;           /* plant mode: the pulses as the pins show them */
     int16_t coil_duty[BOARD_COIL_COUNT];
     uint32_t tick_period_us;        /* 0: stopped */
     uint32_t tick_next_us;
@@ -69,6 +74,7 @@ void hal_init(void)
     for (uint8_t ch = 0; ch < BOARD_SERVO_COUNT; ch++) {
         inproc.servo_us[ch] = BOARD_SERVO_NEUTRAL_US;
     }
+    servo_seq_init(&inproc.servo_pins, INPROC_SERVO_FIRST_FRAME_US);
     memset(inproc.coil_duty, 0, sizeof inproc.coil_duty);
     ring_init(&inproc.tx, inproc.tx_storage, sizeof inproc.tx_storage);
 }
@@ -359,7 +365,8 @@ bool inproc_tick(uint32_t t_us, const inproc_sample *sample, inproc_act *out)
         inproc_poll();
     }
     out->t_us = inproc.virtual_us;
-    memcpy(out->servo_us, inproc.servo_us, sizeof out->servo_us);
+    servo_seq_advance(&inproc.servo_pins, inproc.virtual_us, inproc.servo_us);
+    memcpy(out->servo_us, inproc.servo_pins.pin_us, sizeof out->servo_us);
     memcpy(out->coil_q15, inproc.coil_duty, sizeof out->coil_q15);
     return !inproc.act_owed;
 }

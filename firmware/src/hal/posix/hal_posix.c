@@ -23,6 +23,7 @@
 
 #include "board.h"
 #include "hal/hal.h"
+#include "hal/posix/servo_seq.h"
 #include "hal/posix/vbus.h"
 #include "hal/ring.h"
 
@@ -43,10 +44,7 @@ static struct {
     posix_vbus bus;
     uint16_t servo_us[BOARD_SERVO_COUNT];     /* as last written (pending) */
     /* virtual clock: the pulses as the AVR's sequencer shows them (timer1.c) */
-    uint16_t servo_pin_us[BOARD_SERVO_COUNT]; /* the width of each channel's latest pulse */
-    uint32_t servo_frame_us;                  /* start of the frame in progress */
-    uint32_t servo_slot_us;                   /* when the next pulse (or the gap) starts */
-    uint8_t servo_slot;                       /* the channel whose pulse starts then; COUNT: the gap */
+    servo_seq servo_pins;                     /* the pulses as the pins show them */
     int16_t coil_duty[BOARD_COIL_COUNT];
     /* inner-loop timer */
     uint32_t tick_period_us;        /* 0: stopped */
@@ -78,11 +76,8 @@ void hal_init(void)
     }
     for (uint8_t ch = 0; ch < BOARD_SERVO_COUNT; ch++) {
         hal.servo_us[ch] = BOARD_SERVO_NEUTRAL_US;
-        hal.servo_pin_us[ch] = BOARD_SERVO_NEUTRAL_US;
     }
-    hal.servo_frame_us = POSIX_SERVO_FIRST_FRAME_US;
-    hal.servo_slot_us = POSIX_SERVO_FIRST_FRAME_US;
-    hal.servo_slot = 0;
+    servo_seq_init(&hal.servo_pins, POSIX_SERVO_FIRST_FRAME_US);
     memset(hal.coil_duty, 0, sizeof hal.coil_duty);
     hal.virtual_us = 0;
     hal.tick_period_us = 0;
@@ -460,48 +455,15 @@ uint8_t hal_tick_take(void)
     return (uint8_t)n;
 }
 
-/* The AVR's servo sequencer on the virtual clock (hal/avr/timer1.c): frames
- * of BOARD_SERVO_PERIOD_US from 50 us, the four pulses one after another
- * from each frame's start, and each channel takes its latest written width
- * as its pulse starts. Every pulse start up to now_us takes place here, so
- * the ACT line shows what the pins would: a width written by a tick shows
- * at the channel's next pulse start, 0 to 20 ms later, as on the board.
- * (The ticks of one TICK all count as written before the pulse starts of
- * that TICK's interval; on the board one that starts before the tick's
- * write waits a frame more: about 2.5 ms on average at 5 ms a TICK.) */
-static void posix_servo_sequence(uint32_t now_us)
-{
-    const uint32_t period = BOARD_SERVO_PERIOD_US;
-    if ((int32_t)(now_us - hal.servo_frame_us) >= (int32_t)(2u * period)) {
-        /* whole frames behind: every channel has taken its width since */
-        hal.servo_frame_us += ((now_us - hal.servo_frame_us) / period - 1u) * period;
-        memcpy(hal.servo_pin_us, hal.servo_us, sizeof hal.servo_pin_us);
-        hal.servo_slot_us = hal.servo_frame_us;
-        hal.servo_slot = 0;
-    }
-    /* at most two frames are left: their pulses and gaps */
-    for (uint8_t i = 0; i < 2u * (BOARD_SERVO_COUNT + 1u) && (int32_t)(now_us - hal.servo_slot_us) >= 0;
-         i++) {
-        if (hal.servo_slot < BOARD_SERVO_COUNT) {
-            hal.servo_pin_us[hal.servo_slot] = hal.servo_us[hal.servo_slot];
-            hal.servo_slot_us += hal.servo_pin_us[hal.servo_slot];
-            hal.servo_slot++;
-        } else {
-            hal.servo_frame_us += period;
-            hal.servo_slot_us = hal.servo_frame_us;
-            hal.servo_slot = 0;
-        }
-    }
-}
-
 /* ACT,<t_us>,s0,s1,s2,s3,cx,cz */
 static void posix_write_act(void)
 {
-    posix_servo_sequence(hal.virtual_us);
+    servo_seq_advance(&hal.servo_pins, hal.virtual_us, hal.servo_us);
+    const uint16_t *pin = hal.servo_pins.pin_us;
     char line[128];
     int n = snprintf(line, sizeof line, "ACT,%lu,%u,%u,%u,%u,%.6f,%.6f\n",
-                     (unsigned long)hal.virtual_us, hal.servo_pin_us[0], hal.servo_pin_us[1],
-                     hal.servo_pin_us[2], hal.servo_pin_us[3], (double)hal.coil_duty[0] / 32767.0,
+                     (unsigned long)hal.virtual_us, pin[0], pin[1],
+                     pin[2], pin[3], (double)hal.coil_duty[0] / 32767.0,
                      (double)hal.coil_duty[1] / 32767.0);
     for (int done = 0, tries = 0; done < n && !hal.readback_failed && tries < 1000; tries++) {
         ssize_t put = write(hal.readback_fd, line + done, (size_t)(n - done));
