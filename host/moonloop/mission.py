@@ -65,6 +65,8 @@ class Mission:
     retries: int = 3                     # resends of the same DATA before giving up
     source: str = ""
     rigid: Any = None                    # sim.config.RigidSettings: the [rigid] table, if any
+    dispersions: Any = None              # campaign.dispersions.Dispersions: [dispersions]
+    safe_area: Any = None                # campaign.safearea.SafeArea: [safe_area], if any
 
     def __post_init__(self) -> None:
         if self.vehicle is None:
@@ -216,9 +218,9 @@ def _mission_from_toml(text: str, origin: str) -> Mission:
     r = _Reader(text, origin)
     top = {k: v for k, v in doc.items() if k in _TOP}
     for key, value in doc.items():
-        if key in _TOP or key in _TABLES or key in ("stage", "rigid"):
+        if key in _TOP or key in _TABLES or key in _OWN_TABLES:
             continue
-        raise r.error(f"unknown key {key!r} (known: {', '.join([*_TOP, *_TABLES, 'stage', 'rigid'])})",
+        raise r.error(f"unknown key {key!r} (known: {', '.join([*_TOP, *_TABLES, *_OWN_TABLES])})",
                       None, None, key)
     settings = r.table(top, None, None, _TOP)
     if "init" not in settings:
@@ -250,8 +252,28 @@ def _mission_from_toml(text: str, origin: str) -> Mission:
         gm=models.get("gm_m3_s2", C.EARTH_GM),
         held_on_pad=start.get("held_on_pad", True), source=origin,
         rigid=_rigid_settings(text, origin, vehicle),
+        **_campaign_settings(text, origin, len(init.stages)),
         **{k: v for k, v in end.items()}, **{k: v for k, v in link.items()})
     return _checked(mission, origin)
+
+
+# Tables parsed by their own modules (with their own schemas).
+_OWN_TABLES = ("stage", "rigid", "dispersions", "safe_area")
+
+
+def _campaign_settings(text: str, origin: str, n_stages: int) -> dict[str, Any]:
+    """The [dispersions] and [safe_area] tables (campaign/), parsed only
+    when the mission has them."""
+    if "dispersions" not in text and "safe_area" not in text:
+        return {}
+    from .campaign.dispersions import parse_dispersions
+    from .campaign.safearea import parse_safe_area
+    try:
+        doc = TomlDocument.parse(text, origin)
+        return {"dispersions": parse_dispersions(doc, n_stages),
+                "safe_area": parse_safe_area(doc)}
+    except TomlInputError as exc:
+        raise MissionError(str(exc)) from None
 
 
 def _rigid_settings(text: str, origin: str, vehicle: Vehicle) -> Any:

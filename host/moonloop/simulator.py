@@ -41,6 +41,16 @@ class Event:
         return {"name": self.name, "t": self.t, **self.detail}
 
 
+@dataclass(frozen=True)
+class Jettison:
+    """A stage as it separated: 1-based stage number, time (s since launch)
+    and the inertial state it shares with the stack at that instant."""
+    stage: int
+    t: float
+    position_m: tuple[float, float, float]
+    velocity_m_s: tuple[float, float, float]
+
+
 class MissionCommands:
     """How both vehicle models honour CTRL's St and Nt, and record events:
     a change of St is an event, St = 0 aborts for good, an Nt ahead of the
@@ -148,6 +158,7 @@ class Simulator(MissionCommands):
         self._inserted = False
         self._max = {"altitude_m": self._alt(), "speed_m_s": self._speed(), "q_pa": 0.0}
         self._first_apogee: Event | None = None
+        self.jettisoned: list[Jettison] = []      # each separated stage, as it left
 
     # ---- set-up --------------------------------------------------------------------
     def _place_on_pad(self) -> None:
@@ -167,6 +178,21 @@ class Simulator(MissionCommands):
         self._x, self._y, self._z = (float(c) for c in r)
         self._vx, self._vy, self._vz = (float(c) for c in v)
         self._on_pad = self.mission.held_on_pad
+
+    def start_from(self, t: float, position_m: tuple[float, float, float],
+                   velocity_m_s: tuple[float, float, float]) -> None:
+        """Put the vehicle at an inertial state at time t (s since launch),
+        free of the pad: a jettisoned stage flown on from its separation
+        (debris.py). Steps then go on from t on the same time grid."""
+        if not (math.isfinite(t) and t >= 0.0):
+            raise ValueError(f"start time must be >= 0 s, got {t}")
+        self._x, self._y, self._z = (float(c) for c in position_m)
+        self._vx, self._vy, self._vz = (float(c) for c in velocity_m_s)
+        self._t = float(t)
+        self._step_index = int(math.floor(t / self._dt + 1e-9))
+        self._on_pad = False
+        self._u = self._u_prev = self._up()
+        self._max = {"altitude_m": self._alt(), "speed_m_s": self._speed(), "q_pa": 0.0}
 
     # ---- the API the runner uses ---------------------------------------------------
     def data(self) -> protocol.Data:
@@ -370,6 +396,10 @@ class Simulator(MissionCommands):
         self._event("burnout", stage=self._active + 1, **self._flight_detail())
 
     def _separate(self, early: bool) -> None:
+        # the stage leaves with the stack's state: debris.py flies it down
+        self.jettisoned.append(Jettison(self._active + 1, self._t,
+                                        (self._x, self._y, self._z),
+                                        (self._vx, self._vy, self._vz)))
         detail = {"stage": self._active + 1, **self._flight_detail()}
         if early:
             detail.update(early=True, propellant_left_kg=self._prop)
