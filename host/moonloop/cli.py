@@ -415,6 +415,8 @@ def build_parser(analyze: bool = True) -> argparse.ArgumentParser:
     _add_run(sub)
     _add_replay(sub)
     _add_plot(sub)
+    from .campaign import cli as campaign_cli    # argparse only; the rest on use
+    campaign_cli.add_parser(sub, _common())
     if analyze:
         _register_analyze(sub)
     else:

@@ -97,6 +97,7 @@ class Flight:
     steps: int = 0
     link: str = ""
     final: dict[str, Any] = field(default_factory=dict)   # the last state row
+    impacts_known: bool = True        # False: this model does not record its jettisons
 
 
 def six_dof_of(mission: Any, model: str) -> bool:
@@ -132,9 +133,11 @@ def fly_mission(mission: Any, link: str = "sil", model: str = "auto",
         result = Runner(sim, box, recorder, options).run()
         name = box.name
     wall = time.perf_counter() - wall0
-    falls = debris.impacts(mission, getattr(sim, "jettisoned", [])) if impacts else []
+    # the 3-DOF simulator records each separated stage; the 6-DOF one not yet
+    known = impacts and hasattr(sim, "jettisoned")
+    falls = debris.impacts(mission, sim.jettisoned) if known else []
     return Flight(result.summary, result.aborted, falls, recorder.error_stats(),
-                  recorder.rows, wall, result.stats.steps, name, sim.state_row())
+                  recorder.rows, wall, result.stats.steps, name, sim.state_row(), known)
 
 
 def _simulator(mission: Any, six: bool, end_time: float | None) -> Any:

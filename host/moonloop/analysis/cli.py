@@ -155,13 +155,44 @@ def _add_camera(sub) -> None:
 # --- fault tree --------------------------------------------------------------
 
 def _faulttree(args: argparse.Namespace) -> dict:
-    return faulttree.tree_from_document(TomlDocument.load(args.tree)).to_dict()
+    report = faulttree.tree_from_document(TomlDocument.load(args.tree))
+    if args.from_campaign is None:
+        return report.to_dict()
+    from ..campaign.engine import CampaignError
+    from ..campaign.report import summarize
+    try:
+        campaign = summarize(Path(args.from_campaign))
+    except CampaignError as exc:
+        raise ValueError(str(exc)) from None
+    area = campaign.get("safe_area")
+    if not area:
+        raise ValueError(f"campaign {args.from_campaign}: its mission declares no [safe_area], "
+                         "so it measured no P(leaving the safe area)")
+    value = area["wilson_high"] if args.campaign_value == "upper" else area["estimate"]
+    said = ("Wilson 95 % upper bound" if args.campaign_value == "upper" else "estimate")
+    label = (f"from campaign {args.from_campaign}: {area['count']} of {area['runs']} runs left "
+             f"the safe area; {said}")
+    out = faulttree.with_leaf(report, args.campaign_event, float(value), label).to_dict()
+    out["notes"].append(f"{args.campaign_event}: P = {value:.4g}, {label} (interval "
+                        f"{area['wilson_low']:.4g} .. {area['wilson_high']:.4g})")
+    out["campaign"] = {"folder": str(args.from_campaign), "event": args.campaign_event,
+                       "value": args.campaign_value, **{k: area[k] for k in (
+                           "count", "runs", "estimate", "wilson_low", "wilson_high")}}
+    return out
 
 
 def _add_faulttree(sub) -> None:
     p = sub.add_parser("faulttree", help="fault tree: exact top probability, cut sets, importance",
                        description="A fault tree (TOML) of independent basic events and AND, OR, k-of-n gates.")
     p.add_argument("tree", help="fault tree TOML, e.g. missions/wikilauncher-faults.toml")
+    p.add_argument("--from-campaign", metavar="DIR", default=None,
+                   help="a Monte Carlo campaign folder (moonloop montecarlo): its measured "
+                        "P(leaving the safe area) replaces the tree's assumed node")
+    p.add_argument("--campaign-event", metavar="NAME", default="exited_safe_area",
+                   help="the event or gate it replaces (default exited_safe_area)")
+    p.add_argument("--campaign-value", choices=("upper", "estimate"), default="upper",
+                   help="the campaign's Wilson 95 %% upper bound (default; a campaign with no "
+                        "run outside still bounds it) or its point estimate")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_handler("faulttree", _faulttree, text.faulttree))
 

@@ -392,3 +392,20 @@ def tree_from_document(doc: TomlDocument) -> FaultTreeReport:
         risk = Risk(fragment, exposed, risk_table.printed("printed"))
     tree = FaultTree(root.string("name", default=Path(doc.source).stem), top, events, gates, doc.source)
     return FaultTreeReport(tree, risk, root.string("source", default=""))
+
+
+def with_leaf(report: FaultTreeReport, node: str, probability: float, label: str) -> FaultTreeReport:
+    """The tree with `node` (an event or a gate) replaced by a basic event of
+    the given probability: a figure measured elsewhere (a campaign's
+    P(leaving the safe area)) in place of the one the tree assumed. Events
+    that fed only the replaced gate no longer reach the top (the report
+    says so)."""
+    tree = report.tree
+    if node not in tree.events and node not in tree.gates:
+        known = ", ".join(sorted([*tree.events, *tree.gates]))
+        raise ValueError(f"the tree has no event or gate '{node}' (it has: {known})")
+    gates = {k: v for k, v in tree.gates.items() if k != node}
+    events = dict(tree.events)
+    events[node] = Event(node, probability, label)
+    new = FaultTree(tree.name, tree.top, events, gates, tree.source)
+    return FaultTreeReport(new, report.risk, report.reference_source)

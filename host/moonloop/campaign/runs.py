@@ -115,8 +115,8 @@ def _fill(row: dict[str, Any], spec: CampaignSpec, mission: Any, flight: Any) ->
     for key, value in flight.error_stats.items():
         if key in row:
             row[key] = float(value)
-    for n in range(1, spec.n_stages + 1):
-        row[f"stage{n}_fate"] = "attached"          # never separated
+    for n in range(1, spec.n_stages + 1):         # "": not propagated by this model
+        row[f"stage{n}_fate"] = "attached" if flight.impacts_known else ""
     for impact in flight.impacts:
         prefix = f"stage{impact.stage}"
         row[f"{prefix}_fate"] = impact.outcome
