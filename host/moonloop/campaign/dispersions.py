@@ -76,7 +76,7 @@ _STAGE_PARAMS = {
 _FIXED_PARAMS = (
     Parameter("payload_mass", "factor", "", "3dof+6dof", "payload mass", 0.0),
     Parameter("payload_cd", "factor", "", "3dof+6dof", "drag coefficient of the payload alone", 0.0),
-    Parameter("launch_time_s", "offset", "s", "3dof+6dof", "seconds added to INIT's launch time"),
+    Parameter("launch_time_s", "offset", "s", "3dof+6dof", "seconds added to INIT's launch time (to the whole second)"),
     Parameter("cp_offset_m", "offset", "m", "6dof",
               "metres added to the centre of pressure's distance behind the nose"),
     Parameter("nozzle_thrust", "factor", "", "6dof",
@@ -161,7 +161,7 @@ def parse_dispersions(doc: TomlDocument, n_stages: int) -> Dispersions:
     out = []
     for name, value in root.values.items():
         if name not in known:
-            raise root.error(_unknown(name, known, n_stages), name)
+            raise doc.error(_unknown(name, known, n_stages), ("dispersions", name))
         if not isinstance(value, dict):
             raise root.error(f"dispersions.{name} must be a table, e.g. "
                              f"{name} = {{ dist = \"normal\", sigma = 0.01 }}", name)
@@ -284,7 +284,8 @@ def apply(mission: Any, values: Mapping[str, float], six_dof: bool,
         payload_kg=vehicle.payload_kg * float(values.get("payload_mass", 1.0)),
         payload_cd=vehicle.payload_cd * float(values.get("payload_cd", 1.0)))
     init = mission.init
-    shift = float(values.get("launch_time_s", 0.0))
+    # INIT carries whole seconds (hh:mm:ss): the shift goes in rounded
+    shift = round(float(values.get("launch_time_s", 0.0)))
     if shift:
         init = dataclasses.replace(init, launch=init.launch + dt.timedelta(seconds=shift))
     changes: dict[str, Any] = {"init": init, "vehicle": vehicle}
