@@ -13,7 +13,8 @@ import subprocess
 import sys
 import time
 
-COMMANDS = (["--help"], ["run", "--help"], ["replay", "--help"], ["analyze", "--help"])
+COMMANDS = (["--help"], ["run", "--help"], ["replay", "--help"], ["montecarlo", "--help"],
+            ["analyze", "--help"])
 
 
 def wall_s(argv: list[str]) -> float:

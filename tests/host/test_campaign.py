@@ -360,3 +360,25 @@ def test_faulttree_takes_the_campaigns_safe_area_leaf(small, tmp_path):
     control_lost = 1.0 - (1.0 - 1e-3) ** 2
     assert d["top_probability"] == pytest.approx(1e-9 * control_lost * upper, rel=1e-9)
     assert d["campaign"]["wilson_high"] == pytest.approx(upper)
+
+
+def test_six_dof_parameters_reach_the_rigid_settings():
+    m = load_mission(ROOT / "missions" / "wikilauncher-6dof.toml")
+    r = m.rigid
+    values = {"cp_offset_m": 0.01, "gyro_noise": 2.0, "gyro_bias": 0.5, "accel_noise": 3.0,
+              "accel_bias": 0.25, "valve_dead_time_s": 0.005, "nozzle_thrust": 0.9}
+    applied = D.apply(m, values, six_dof=True, sensor_seed=1234)
+    a = applied.mission.rigid
+    assert applied.not_applied == ()
+    assert a.aero.cp_from_nose_m == pytest.approx(r.aero.cp_from_nose_m + 0.01)
+    assert a.gyro.noise_density_deg_s_rt_hz == pytest.approx(2.0 * r.gyro.noise_density_deg_s_rt_hz)
+    assert a.gyro.bias_sigma_deg_s == pytest.approx(0.5 * r.gyro.bias_sigma_deg_s)
+    assert a.accel.noise_density_ug_rt_hz == pytest.approx(3.0 * r.accel.noise_density_ug_rt_hz)
+    assert a.accel.offset_sigma_mg == pytest.approx(0.25 * r.accel.offset_sigma_mg)
+    assert a.servo.dead_time_s == pytest.approx(r.servo.dead_time_s + 0.005)
+    if r.nozzles is not None:
+        assert a.nozzles.gas.thrust_coefficient == pytest.approx(
+            0.9 * r.nozzles.gas.thrust_coefficient)
+    assert a.seed == 1234
+    # on the point mass they are drawn, not applied
+    assert set(D.apply(m, values, six_dof=False).not_applied) == set(values)
