@@ -70,6 +70,7 @@ def main(args: argparse.Namespace) -> int:
     from ..flight import FlightError
     from ..mission import MissionError
     out = pathlib.Path(args.out) if args.out else None
+    _stop_on_sigterm()
     try:
         result = montecarlo(args.target, runs=args.runs, seed=args.seed, workers=args.workers,
                             dask=args.dask, out=out, link=args.link, model=args.model,
@@ -101,3 +102,14 @@ def _report(folder: pathlib.Path, args: argparse.Namespace) -> int:
         for path in report.get("plots", []):
             print(f"  {path}")
     return EXIT_OK
+
+
+def _stop_on_sigterm() -> None:
+    """SIGTERM (and SIGINT, which a shell's background job ignores) stop a
+    campaign as Ctrl-C does: the table is written, a restart resumes."""
+    import signal
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)

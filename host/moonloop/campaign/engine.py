@@ -144,16 +144,31 @@ def _execute(spec: CampaignSpec, todo: list[int], engine: Engine) -> Iterator[di
     return _pool(spec, todo, engine.workers)
 
 
+def _worker_start() -> None:
+    """A pool worker leaves Ctrl-C to the campaign (which stops the pool):
+    a run it interrupted would go into the table as a failure."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _pool(spec: CampaignSpec, todo: list[int], workers: int | None) -> Iterator[dict[str, Any]]:
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start)
+    finished = False
+    try:
         futures = [pool.submit(fly_run, i, spec) for i in todo]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:
-            for future in futures:
-                future.cancel()
+        for future in as_completed(futures):
+            yield future.result()
+        finished = True
+    finally:
+        if finished:
+            pool.shutdown(wait=True)
+        else:                      # stopped: the runs under way are lost, not waited for
+            processes = list(getattr(pool, "_processes", {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                process.terminate()
 
 
 def _dask(spec: CampaignSpec, todo: list[int], engine: Engine) -> Iterator[dict[str, Any]]:

@@ -67,6 +67,8 @@ def fly_run(index: int, spec: CampaignSpec) -> dict[str, Any]:
         flight = fly_mission(applied.mission, link=spec.link, model=spec.model,
                              link_delay_s=applied.link_delay_s, link_loss=applied.link_loss,
                              net_seed=applied.net_seed)
+        if (flight.aborted or "").startswith("interrupted by the user"):
+            raise KeyboardInterrupt       # the campaign was stopped: no row for this run
         _fill(row, spec, applied.mission, flight)
     except Exception as e:          # a run's bug must not end the campaign
         row["outcome"] = "error"
