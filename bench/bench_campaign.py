@@ -3,11 +3,12 @@
 measured in the same bench run, and the overhead per run of each engine.
 
 1. The single-run rate: R runs of the default mission's dispersions, one
-   after the other in this process (Engine(workers=1)): runs per second.
+   after the other in this process (Engine(workers=1)), after one untimed
+   run (the imports, the model tables): runs per second.
 2. The local process pool of K workers: K x R runs; its throughput, and
    that throughput over K x the single-run rate (target >= 80 %).
 3. A dask.distributed LocalCluster of K single-threaded worker processes
-   (started before the clock runs): the same.
+   (started, and warmed by K untimed runs, before the clock runs): the same.
 Overhead per run of an engine: the worker time not spent flying,
 (wall x K - the runs' own wall times) / runs: spawning, pickling the
 mission, the scheduler, writing the table.
@@ -65,6 +66,9 @@ def main() -> None:
           f"{os.cpu_count()} cores on this machine (load {os.getloadavg()[0]:.1f})")
     with tempfile.TemporaryDirectory() as tmp:
         out = pathlib.Path(tmp)
+        # one campaign of one run untimed: the imports (pyarrow, pymsis...) and
+        # the model tables once, inherited by the pool's forked workers
+        run_campaign(CampaignSpec(mission, 1, 0, args.link), out / "warm", Engine(workers=1))
         single = CampaignSpec(mission, r, 1, args.link)
         wall1, fly1 = timed(single, out / "single", Engine(workers=1))
         rate1 = r / wall1
@@ -80,6 +84,9 @@ def main() -> None:
             with LocalCluster(n_workers=k, threads_per_worker=1, processes=True,
                               dashboard_address=None) as cluster, Client(cluster) as client:
                 start = time.perf_counter() - t0
+                # each worker is a fresh process: its imports and tables, untimed
+                run_campaign(CampaignSpec(mission, k, 3, args.link), out / "dask-warm",
+                             Engine(client=client))
                 wall, flying = timed(many, out / "dask", Engine(client=client))
             report(f"dask LocalCluster K={k}", k * r, k, wall, flying, rate1)
             print(f"  (the cluster's start, not counted: {start:.2f} s)")
