@@ -48,11 +48,12 @@ class Engine:
 
 
 def identity(spec: CampaignSpec) -> dict[str, Any]:
-    """What makes two tables the same campaign."""
+    """What makes two tables the same campaign (the mission's file may be
+    named another way from another directory: its name and its dispersions
+    are compared, not its path)."""
     m = spec.mission
-    return {"version": TABLE_VERSION, "mission": m.name, "source": str(getattr(m, "source", "")),
-            "seed": spec.seed, "link": spec.link, "model": spec.model,
-            "dispersions": list(spec.dispersions.names)}
+    return {"version": TABLE_VERSION, "mission": m.name, "seed": spec.seed, "link": spec.link,
+            "model": spec.model, "dispersions": list(spec.dispersions.names)}
 
 
 # ---- the table ---------------------------------------------------------------------
@@ -111,14 +112,16 @@ def run_campaign(spec: CampaignSpec, out_dir: pathlib.Path, engine: Engine | Non
     todo = [i for i in range(spec.runs) if i not in rows]
     area = getattr(spec.mission, "safe_area", None)
     (out_dir / META).write_text(json.dumps({
-        **meta, "runs": spec.runs, "engine": engine.describe(),
+        **meta, "source": str(getattr(spec.mission, "source", "")), "runs": spec.runs,
+        "engine": engine.describe(),
         "site": [spec.mission.init.lat_deg, spec.mission.init.lon_deg],
         "safe_area": dataclasses.asdict(area) if area is not None else None},
         indent=2) + "\n")
     bar = _bar(spec.runs, len(rows), rows.values()) if progress else None
     last_save = time.perf_counter()
+    runs = _execute(spec, todo, engine)
     try:
-        for row in _execute(spec, todo, engine):
+        for row in runs:
             rows[int(row["run"])] = row
             if on_row is not None:
                 on_row(row)
@@ -128,6 +131,9 @@ def run_campaign(spec: CampaignSpec, out_dir: pathlib.Path, engine: Engine | Non
                 write_table(out_dir, rows.values(), meta)
                 last_save = time.perf_counter()
     finally:
+        close = getattr(runs, "close", None)
+        if close is not None:          # stop the engine's workers first
+            close()
         if bar is not None:
             bar.close()
         frame = write_table(out_dir, rows.values(), meta)
