@@ -222,9 +222,30 @@ def draw_plots(out_dir: pathlib.Path, report: dict[str, Any]) -> list[pathlib.Pa
     plt.close(fig)
     written.append(path)
 
-    fig, ax = plt.subplots(figsize=(8, 6))
     site = meta.get("site")
     colours = ("tab:red", "tab:orange", "tab:green", "tab:purple")
+    falling = [imp["stage"] for imp in report["impacts"] if imp.get("ellipses")]
+    fig, axes = plt.subplots(1, 1 + len(falling), figsize=(8 + 5 * len(falling), 6),
+                             squeeze=False)
+    ax = axes[0][0]
+    for zoom, n in zip(axes[0][1:], falling):     # each stage's spread, in km
+        lat = np.asarray(frame[f"stage{n}_impact_lat_deg"], float)
+        lon = np.asarray(frame[f"stage{n}_impact_lon_deg"], float)
+        d = stats.dispersion(n, lat, lon, SIGMAS)
+        colour = colours[(n - 1) % len(colours)]
+        zoom.plot(d.points_m[:, 0] / 1e3, d.points_m[:, 1] / 1e3, ".", ms=3, color=colour)
+        for e, style in zip(d.ellipses, ("-", "--", ":")):
+            pts = e.outline() / 1e3
+            zoom.plot(pts[:, 0], pts[:, 1], style, color=colour, lw=1,
+                      label=f"{e.k:.0f}-sigma: {e.semi_major_m / 1e3:.1f} x "
+                            f"{e.semi_minor_m / 1e3:.1f} km")
+        zoom.set_aspect("equal", adjustable="datalim")
+        zoom.set_xlabel("east of the mean impact (km)")
+        zoom.set_ylabel("north (km)")
+        zoom.set_title(f"stage {n}: {d.count} impacts about {d.mean_lat_deg:.3f}, "
+                       f"{d.mean_lon_deg:.3f} deg")
+        zoom.grid(True, alpha=0.3)
+        zoom.legend(fontsize=7, loc="best")
     for imp in report["impacts"]:
         n = imp["stage"]
         lat = np.asarray(frame[f"stage{n}_impact_lat_deg"], float)
@@ -248,6 +269,8 @@ def draw_plots(out_dir: pathlib.Path, report: dict[str, Any]) -> list[pathlib.Pa
     area = meta.get("safe_area")
     if area:
         _draw_area(ax, area, site)
+    if site:
+        ax.set_aspect(1.0 / max(0.1, math.cos(math.radians(site[0]))), adjustable="datalim")
     ax.set_xlabel("longitude (deg)")
     ax.set_ylabel("latitude (deg, geocentric)")
     ax.set_title("impact points of the jettisoned stages")
