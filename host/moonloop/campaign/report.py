@@ -19,6 +19,7 @@ CONFIDENCE = 0.95
 # (reliability, confidence) pairs the report says the zero-failure runs of
 NEEDED = ((0.9, 0.95), (0.99, 0.95), (0.999, 0.95), (0.99, 0.99))
 SIGMAS = (1.0, 2.0, 3.0)
+WIDE_M = 300e3      # a spread past this is beyond the tangent plane's good range
 
 
 def _meta(out_dir: pathlib.Path) -> dict[str, Any]:
@@ -172,6 +173,9 @@ def text(r: dict[str, Any]) -> list[str]:
             lines.append(f"    mean impact {imp['mean_lat_deg']:.4f}, {imp['mean_lon_deg']:.4f} deg; "
                          f"sigma east {_km(imp['sigma_east_m'])} km, north "
                          f"{_km(imp['sigma_north_m'])} km")
+            if max(imp["sigma_east_m"], imp["sigma_north_m"]) > WIDE_M:
+                lines.append("    (spread over thousands of km: the ellipses, drawn in the "
+                             "plane tangent at the mean point, are only indicative)")
             for e in imp["ellipses"]:
                 inside = e["share_inside"]
                 lines.append(f"    {e['sigmas']:.0f}-sigma ellipse: {_km(e['semi_major_m'])} x "
