@@ -382,3 +382,38 @@ def test_six_dof_parameters_reach_the_rigid_settings():
     assert a.seed == 1234
     # on the point mass they are drawn, not applied
     assert set(D.apply(m, values, six_dof=False).not_applied) == set(values)
+
+
+def test_a_stopped_campaign_resumes_from_its_table(tmp_path):
+    """SIGTERM mid-campaign: exit 130, the finished runs are in the table
+    (none marked failed by the stop); the same command then flies the rest."""
+    import signal
+    import time
+    out = tmp_path / "mc"
+    command = [sys.executable, "-m", "moonloop", "montecarlo", str(MISSION), "--runs", "6",
+               "--seed", "4", "--workers", "2", "--link", "python", "--out", str(out),
+               "--no-plots", "--quiet"]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            table, _ = read_table(out) if (out / "campaign.parquet").exists() else (None, {})
+            if table is not None and len(table) >= 1:
+                break
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    table, _ = read_table(out)
+    done = len(table)
+    assert proc.returncode in (130, 0)           # 0: it had finished before the signal
+    assert (table["error"] == "").all() and (table["outcome"] != "error").all()
+    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    whole, _ = read_table(out)
+    assert sorted(whole["run"]) == list(range(6)) and done <= 6
+    fresh = run_campaign(CampaignSpec(load_mission(MISSION), 6, 4, "python"),
+                         tmp_path / "fresh", Engine(workers=1))
+    _same(whole, fresh)
