@@ -574,6 +574,8 @@ def build_parser(analyze: bool = True) -> argparse.ArgumentParser:
     _add_replay(sub)
     _add_plot(sub)
     _add_study(sub)
+    from .campaign import cli as campaign_cli    # argparse only; the rest on use
+    campaign_cli.add_parser(sub, _common())
     if analyze:
         _register_analyze(sub)
     else:
