@@ -39,7 +39,7 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default=None,
                    help="campaign folder (default out/montecarlo-MISSION-seedS)")
     p.add_argument("--link", metavar="LINK", default=None,
-                   help="the link each run flies over (default sil; every `run --link` "
+                   help="the link each run flies over (default inprocess; every `run --link` "
                         "spelling, or python: the Python reference of the guidance law)")
     p.add_argument("--model", choices=("auto", "3dof", "6dof"), default="auto",
                    help="the vehicle model (as `moonloop run --model`)")
