@@ -69,7 +69,7 @@ test: deps
 	@$(MAKE) --no-print-directory firmware native inprocess APP=launcher
 	@$(MAKE) --no-print-directory firmware native inprocess APP=satellite
 	@$(MAKE) --no-print-directory test-firmware test-fuzz test-host test-hil
-	@# Last: the tightest fit, 42 B to spare (docs/control.md).
+	@# Last: the tightest fit, 30 B to spare (docs/control.md).
 	@$(MAKE) --no-print-directory firmware MCU=atmega168 APP=launcher
 
 clean:
