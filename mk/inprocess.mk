@@ -6,7 +6,7 @@
 # side by side never bind to each other's symbols.
 
 INPROC_HAL_SRCS := $(FW)/src/hal/inproc/hal_inproc.c $(FW)/src/hal/posix/vbus.c \
-                   $(FW)/src/hal/posix/servo_seq.c
+                   $(FW)/src/hal/posix/outputs.c
 INPROC_SRCS := $(FW_CORE_SRCS) $(INPROC_HAL_SRCS)
 INPROC_LIB := $(NATIVE_DIR)/libblackbox-$(APP).so
 INPROC_CFLAGS := $(NATIVE_CFLAGS) $(APP_DEFS) -DINPROC_APP_NAME='"$(APP)"' -fPIC \

@@ -14,7 +14,7 @@
 #include "app/app.h"
 #include "board.h"
 #include "hal/hal.h"
-#include "hal/posix/servo_seq.h"
+#include "hal/posix/outputs.h"
 #include "hal/posix/vbus.h"
 #include "hal/ring.h"
 
@@ -42,9 +42,7 @@ static struct {
     uint32_t polls;
     posix_vbus bus;
     bool have_sample;
-    uint16_t servo_us[BOARD_SERVO_COUNT];
-    servo_seq servo_pins;           /* plant mode: the pulses as the pins show them */
-    int16_t coil_duty[BOARD_COIL_COUNT];
+    host_outputs act;               /* servos and coils as written; the pins (plant mode) */
     uint32_t tick_period_us;        /* 0: stopped */
     uint32_t tick_next_us;
     uint32_t ticks_owed;            /* plant mode: due, not yet taken */
@@ -71,11 +69,7 @@ void hal_init(void)
 {
     clock_gettime(CLOCK_MONOTONIC, &inproc.start);
     posix_vbus_reset(&inproc.bus);
-    for (uint8_t ch = 0; ch < BOARD_SERVO_COUNT; ch++) {
-        inproc.servo_us[ch] = BOARD_SERVO_NEUTRAL_US;
-    }
-    servo_seq_init(&inproc.servo_pins, INPROC_SERVO_FIRST_FRAME_US);
-    memset(inproc.coil_duty, 0, sizeof inproc.coil_duty);
+    host_outputs_init(&inproc.act, INPROC_SERVO_FIRST_FRAME_US);
     ring_init(&inproc.tx, inproc.tx_storage, sizeof inproc.tx_storage);
 }
 
@@ -218,23 +212,12 @@ hal_status hal_twi_write_register(const hal_twi_dev *dev, uint8_t reg, uint8_t v
 
 void hal_servo_write_us(uint8_t ch, uint16_t pulse_us)
 {
-    if (ch >= BOARD_SERVO_COUNT) {
-        return;
-    }
-    if (pulse_us < BOARD_SERVO_MIN_US) {
-        pulse_us = BOARD_SERVO_MIN_US;
-    } else if (pulse_us > BOARD_SERVO_MAX_US) {
-        pulse_us = BOARD_SERVO_MAX_US;
-    }
-    inproc.servo_us[ch] = pulse_us;
+    host_outputs_servo(&inproc.act, ch, pulse_us);
 }
 
 void hal_coil_write(uint8_t ch, int16_t duty_q15)
 {
-    if (ch >= BOARD_COIL_COUNT) {
-        return;
-    }
-    inproc.coil_duty[ch] = duty_q15 < -32767 ? -32767 : duty_q15;
+    host_outputs_coil(&inproc.act, ch, duty_q15);
 }
 
 /* ---- inproc.h ------------------------------------------------------------- */
@@ -365,9 +348,8 @@ bool inproc_tick(uint32_t t_us, const inproc_sample *sample, inproc_act *out)
         inproc_poll();
     }
     out->t_us = inproc.virtual_us;
-    servo_seq_advance(&inproc.servo_pins, inproc.virtual_us, inproc.servo_us);
-    memcpy(out->servo_us, inproc.servo_pins.pin_us, sizeof out->servo_us);
-    memcpy(out->coil_q15, inproc.coil_duty, sizeof out->coil_q15);
+    memcpy(out->servo_us, host_outputs_pins(&inproc.act, inproc.virtual_us), sizeof out->servo_us);
+    memcpy(out->coil_q15, inproc.act.coil_q15, sizeof out->coil_q15);
     return !inproc.act_owed;
 }
 

@@ -23,7 +23,7 @@
 
 #include "board.h"
 #include "hal/hal.h"
-#include "hal/posix/servo_seq.h"
+#include "hal/posix/outputs.h"
 #include "hal/posix/vbus.h"
 #include "hal/ring.h"
 
@@ -42,10 +42,9 @@ static struct {
     hal_uart_counters counters;
     posix_sensor_source sensors;
     posix_vbus bus;
-    uint16_t servo_us[BOARD_SERVO_COUNT];     /* as last written (pending) */
-    /* virtual clock: the pulses as the AVR's sequencer shows them (timer1.c) */
-    servo_seq servo_pins;                     /* the pulses as the pins show them */
-    int16_t coil_duty[BOARD_COIL_COUNT];
+    /* servos and coils as written; on the virtual clock the pulses as the
+     * AVR's sequencer shows them (timer1.c) */
+    host_outputs out;
     /* inner-loop timer */
     uint32_t tick_period_us;        /* 0: stopped */
     uint32_t tick_next_us;          /* when the next one is due */
@@ -74,11 +73,7 @@ void hal_init(void)
     if (hal.sensors.have_sample) {
         posix_vbus_set_sample(&hal.bus, &hal.sensors.latest);
     }
-    for (uint8_t ch = 0; ch < BOARD_SERVO_COUNT; ch++) {
-        hal.servo_us[ch] = BOARD_SERVO_NEUTRAL_US;
-    }
-    servo_seq_init(&hal.servo_pins, POSIX_SERVO_FIRST_FRAME_US);
-    memset(hal.coil_duty, 0, sizeof hal.coil_duty);
+    host_outputs_init(&hal.out, POSIX_SERVO_FIRST_FRAME_US);
     hal.virtual_us = 0;
     hal.tick_period_us = 0;
     hal.ticks_owed = 0;
@@ -458,13 +453,12 @@ uint8_t hal_tick_take(void)
 /* ACT,<t_us>,s0,s1,s2,s3,cx,cz */
 static void posix_write_act(void)
 {
-    servo_seq_advance(&hal.servo_pins, hal.virtual_us, hal.servo_us);
-    const uint16_t *pin = hal.servo_pins.pin_us;
+    const uint16_t *pin = host_outputs_pins(&hal.out, hal.virtual_us);
     char line[128];
     int n = snprintf(line, sizeof line, "ACT,%lu,%u,%u,%u,%u,%.6f,%.6f\n",
                      (unsigned long)hal.virtual_us, pin[0], pin[1],
-                     pin[2], pin[3], (double)hal.coil_duty[0] / 32767.0,
-                     (double)hal.coil_duty[1] / 32767.0);
+                     pin[2], pin[3], (double)hal.out.coil_q15[0] / 32767.0,
+                     (double)hal.out.coil_q15[1] / 32767.0);
     for (int done = 0, tries = 0; done < n && !hal.readback_failed && tries < 1000; tries++) {
         ssize_t put = write(hal.readback_fd, line + done, (size_t)(n - done));
         if (put > 0) {
@@ -511,31 +505,20 @@ hal_status hal_twi_write_register(const hal_twi_dev *dev, uint8_t reg,
 /* ---- actuators (nothing to drive: keep the values) ------------------------ */
 void hal_servo_write_us(uint8_t ch, uint16_t pulse_us)
 {
-    if (ch >= BOARD_SERVO_COUNT) {
-        return;
-    }
-    if (pulse_us < BOARD_SERVO_MIN_US) {
-        pulse_us = BOARD_SERVO_MIN_US;
-    } else if (pulse_us > BOARD_SERVO_MAX_US) {
-        pulse_us = BOARD_SERVO_MAX_US;
-    }
-    hal.servo_us[ch] = pulse_us;
+    host_outputs_servo(&hal.out, ch, pulse_us);
 }
 
 void hal_coil_write(uint8_t ch, int16_t duty_q15)
 {
-    if (ch >= BOARD_COIL_COUNT) {
-        return;
-    }
-    hal.coil_duty[ch] = duty_q15 < -32767 ? -32767 : duty_q15;
+    host_outputs_coil(&hal.out, ch, duty_q15);
 }
 
 uint16_t hal_posix_servo_us(uint8_t ch)
 {
-    return ch < BOARD_SERVO_COUNT ? hal.servo_us[ch] : 0u;
+    return ch < BOARD_SERVO_COUNT ? hal.out.servo_us[ch] : 0u;
 }
 
 int16_t hal_posix_coil_duty(uint8_t ch)
 {
-    return ch < BOARD_COIL_COUNT ? hal.coil_duty[ch] : 0;
+    return ch < BOARD_COIL_COUNT ? hal.out.coil_q15[ch] : 0;
 }

@@ -1,11 +1,11 @@
-/* servo_seq.c: frames of BOARD_SERVO_PERIOD_US, the four pulses one after
+/* outputs.c: the host builds' actuators. The sequencer: frames of BOARD_SERVO_PERIOD_US, the four pulses one after
  * another from each frame's start, and each channel takes its latest
  * written width as its pulse starts; so a width written by a tick shows at
  * the channel's next pulse start, 0 to 20 ms later, as on the board. (The
  * ticks of one host step all count as written before the pulse starts of
  * that step; on the board one that starts before the tick's write waits a
  * frame more: about 2.5 ms on average at 5 ms a step.) */
-#include "hal/posix/servo_seq.h"
+#include "hal/posix/outputs.h"
 
 #include <string.h>
 
@@ -41,4 +41,40 @@ void servo_seq_advance(servo_seq *s, uint32_t now_us, const uint16_t written_us[
             s->slot = 0;
         }
     }
+}
+
+void host_outputs_init(host_outputs *o, uint32_t first_frame_us)
+{
+    for (uint8_t ch = 0; ch < BOARD_SERVO_COUNT; ch++) {
+        o->servo_us[ch] = BOARD_SERVO_NEUTRAL_US;
+    }
+    memset(o->coil_q15, 0, sizeof o->coil_q15);
+    servo_seq_init(&o->pins, first_frame_us);
+}
+
+void host_outputs_servo(host_outputs *o, uint8_t ch, uint16_t pulse_us)
+{
+    if (ch >= BOARD_SERVO_COUNT) {
+        return;
+    }
+    if (pulse_us < BOARD_SERVO_MIN_US) {
+        pulse_us = BOARD_SERVO_MIN_US;
+    } else if (pulse_us > BOARD_SERVO_MAX_US) {
+        pulse_us = BOARD_SERVO_MAX_US;
+    }
+    o->servo_us[ch] = pulse_us;
+}
+
+void host_outputs_coil(host_outputs *o, uint8_t ch, int16_t duty_q15)
+{
+    if (ch >= BOARD_COIL_COUNT) {
+        return;
+    }
+    o->coil_q15[ch] = duty_q15 < -32767 ? -32767 : duty_q15;
+}
+
+const uint16_t *host_outputs_pins(host_outputs *o, uint32_t now_us)
+{
+    servo_seq_advance(&o->pins, now_us, o->servo_us);
+    return o->pins.pin_us;
 }
