@@ -36,6 +36,7 @@ static struct {
     float year0;               /* decimal year at T = 0 */
     bool have_attitude;
     quat attitude;             /* body to simulator frame */
+    float drift_rad;           /* bound on the attitude's error since start-up */
     bool have_orbit;           /* the last DATA gave a position and velocity */
     vec3 field_frame;          /* model field, T, simulator frame */
     vec3 nadir_frame;          /* unit */
@@ -211,8 +212,8 @@ static bool sat_field_body(vec3 *b)
         *b = s_sat.field_body;
         return s_sat.have_sample;
     }
-    if (!s_sat.have_attitude || !s_sat.have_orbit) {
-        return false;
+    if (!s_sat.have_attitude || !s_sat.have_orbit || !(s_sat.drift_rad < SAT_DRIFT_MAX_RAD)) {
+        return false; /* no field the law can trust: the coils off */
     }
     quat_rotate_inverse(&s_sat.attitude, &s_sat.field_frame, b);
     return true;
@@ -277,6 +278,9 @@ LAW_NOINLINE void law_tick(const law_imu_sample *imu, float dt_s)
     memcpy(rate.c, imu->rate_rad_s, sizeof rate.c);
     if (s_sat.have_attitude) {
         quat_propagate(&s_sat.attitude, imu->rate_rad_s, dt_s);
+        if (s_sat.drift_rad < SAT_DRIFT_MAX_RAD) {
+            s_sat.drift_rad += (SAT_DRIFT_BIAS_RAD_S + SAT_DRIFT_SCALE * vec3_norm(&rate)) * dt_s;
+        }
     }
     if (s_sat.have_sample) {
         /* an inertially fixed vector seen from the body: dB/dt = -w x B */

@@ -52,6 +52,27 @@
 #ifndef SAT_POINT_KD
 #define SAT_POINT_KD 0.016f
 #endif
+/* Without a magnetometer the field in body axes is the model turned by the
+ * gyro-only attitude, whose error grows without bound: a residual bias b
+ * turns it by |b| t, a scale-factor error s by s |w| t. Past 90 deg the
+ * cross-product law's torque, -k (w x B_est) x B / |B|^2, pumps energy in
+ * instead of out. So the law keeps a bound on that error, integrating
+ * SAT_DRIFT_BIAS_RAD_S + SAT_DRIFT_SCALE |w| every tick from the start-up
+ * attitude (0.1 deg/s residual bias per axis after the pad calibration,
+ * 0.17 deg/s as a norm; the ITG-3200's +-6 % sensitivity tolerance read as
+ * 3 sigma, 2 % per axis, 3.5 % as a norm), and stops trusting the model's
+ * field once the bound passes SAT_DRIFT_MAX_RAD (60 deg, where the law
+ * still removes half the energy it would with the true field): from then
+ * on the coils stay off unless a magnetometer gives the field. */
+#ifndef SAT_DRIFT_BIAS_RAD_S
+#define SAT_DRIFT_BIAS_RAD_S 0.0030230f   /* 0.1732 deg/s */
+#endif
+#ifndef SAT_DRIFT_SCALE
+#define SAT_DRIFT_SCALE 0.0346f
+#endif
+#ifndef SAT_DRIFT_MAX_RAD
+#define SAT_DRIFT_MAX_RAD 1.0471976f      /* 60 deg */
+#endif
 /* Regularisation of the two-coil least squares (magctl_torque_to_dipole). */
 #ifndef SAT_COIL_REG
 #define SAT_COIL_REG 0.05f
