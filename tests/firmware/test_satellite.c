@@ -489,6 +489,35 @@ static void test_without_a_magnetometer_the_model_drives_every_tick(void **state
     }
 }
 
+/* Without a magnetometer the model's field is trusted only while the
+ * gyro-only attitude can be within 60 deg: the bound grows at a residual
+ * bias of 0.1 deg/s per axis (0.1 sqrt 3 = 0.17321 deg/s = 3.0230e-3 rad/s
+ * as a norm) plus 2 % per axis of the rate (0.02 sqrt 3 = 0.034641) times
+ * |w|. At |w| = 0.1 rad/s that is 6.4871e-3 rad/s: 60 deg (1.0472 rad) in
+ * 161.43 s, tick 1614.3. The coils drive before and stay off after. */
+static void test_without_a_magnetometer_the_model_is_trusted_for_a_bounded_time(void **state)
+{
+    (void)state;
+    start();
+    law_imu_sample imu = imu_of(0.1f, 0.0f, 0.0f);
+    const law_mag_sample none = {{0.0f, 0.0f, 0.0f}, false};
+    int driven = 0;
+    for (int n = 1; n <= 2000; n++) {
+        if (law_mag_due()) {
+            law_mag(&none);
+        }
+        const law_actuators a = tick(&imu);
+        const bool on = a.coil_q15[0] != 0 || a.coil_q15[1] != 0;
+        if (n >= 1500 && n <= 1610) {
+            driven += on ? 1 : 0;
+        } else if (n >= 1618) {
+            assert_false(on);
+        }
+    }
+    assert_true(driven > 100);
+    assert_int_equal(law_satellite_mode(), SAT_MODE_DETUMBLE);
+}
+
 /* An IMU read that failed: coils off at once. */
 static void test_a_failed_imu_read_turns_the_coils_off(void **state)
 {
@@ -613,6 +642,7 @@ int main(void)
         cmocka_unit_test(test_magnetometer_window),
         cmocka_unit_test(test_bdot_command_reaches_the_z_coil),
         cmocka_unit_test(test_without_a_magnetometer_the_model_drives_every_tick),
+        cmocka_unit_test(test_without_a_magnetometer_the_model_is_trusted_for_a_bounded_time),
         cmocka_unit_test(test_a_failed_imu_read_turns_the_coils_off),
         cmocka_unit_test(test_modes),
         cmocka_unit_test(test_hostile_inputs_stay_bounded),

@@ -68,7 +68,7 @@
 #define SAT_DRIFT_BIAS_RAD_S 0.0030230f   /* 0.1732 deg/s */
 #endif
 #ifndef SAT_DRIFT_SCALE
-#define SAT_DRIFT_SCALE 0.0346f
+#define SAT_DRIFT_SCALE 0.03464f
 #endif
 #ifndef SAT_DRIFT_MAX_RAD
 #define SAT_DRIFT_MAX_RAD 1.0471976f      /* 60 deg */
