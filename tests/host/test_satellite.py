@@ -19,7 +19,8 @@ from moonloop.sim import dynamics, geomag, integrate, lifetime, quaternion, stat
 from moonloop.sim.satconfig import OrbitElements
 from moonloop.sim.satellite import (SatellitePlant, coil_dipole, elements_to_state,
                                     gravity_gradient_torque, longest_run_below)
-from moonloop.sim.satlaw import CrossProductLaw, cross_product_dipole, exponential_rate
+from moonloop.sim.satlaw import (CrossProductLaw, GyroFieldModelBox, cross_product_dipole,
+                                 exponential_rate)
 from moonloop.sim.sensors.hmc5883l import GAUSS_T, Hmc5883l, MagSpec, OVERFLOW_COUNTS
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -202,6 +203,26 @@ def test_cross_product_dipole_is_k_w_cross_b_over_b2():
 
 
 # ---- the orbit and the N-Prize ---------------------------------------------------------
+def test_the_gyro_only_box_trusts_its_field_for_the_firmwares_bounded_time():
+    # law_satellite.h's figures: 0.1 deg/s of bias and 2 % of scale per axis,
+    # as norms (x sqrt 3), 60 deg: at 0.1 rad/s, 0.0030230 + 0.0034641 =
+    # 0.0064871 rad/s, 60 deg after 161.43 s (the firmware's own cmocka test
+    # has the same tick)
+    w = np.array([0.1, 0.0, 0.0])
+    box = GyroFieldModelBox(np.array([1.0, 0.0, 0.0, 0.0]),
+                            field_sim_T=np.array([0.0, 3e-5, 1e-5]))
+    on_at = []
+    for n in range(1, 2001):
+        box.propagate(w, 0.1)
+        on_at.append(any(d != 0.0 for d in box.duty(w)))
+    assert all(on_at[:1610]) and not any(on_at[1617:])
+    forever = GyroFieldModelBox(np.array([1.0, 0.0, 0.0, 0.0]),
+                                field_sim_T=np.array([0.0, 3e-5, 1e-5]), drift_max_rad=math.inf)
+    for _ in range(2000):
+        forever.propagate(w, 0.1)
+    assert forever.trusted
+
+
 def test_elements_round_trip_through_the_osculating_elements():
     axis = frames.planet_orientation("moon2", dt.datetime(2007, 6, 26)).axis
     el = OrbitElements(249.2, 655.2, 28.4, 40.0, 92.1, 310.0)

@@ -82,15 +82,30 @@ class BdotLaw:
         return duty_of(-self.gain * bdot / (n * n), self.dipole_a_m2)
 
 
+# How long the firmware trusts a gyro-only attitude (law_satellite.h,
+# SAT_DRIFT_*): a bound on its error grows at the residual bias (0.1 deg/s
+# per axis, as a norm) plus the scale error (2 % per axis, as a norm) times
+# |w|; past 60 deg the model's field is no longer used (the coils off).
+DRIFT_BIAS_RAD_S = math.radians(0.1) * math.sqrt(3.0)
+DRIFT_SCALE = 0.02 * math.sqrt(3.0)
+DRIFT_MAX_RAD = math.radians(60.0)
+
+
 @dataclass
 class GyroFieldModelBox:
     """The firmware's structure without a magnetometer: the attitude
     propagated from the gyro (from a known start), the field from a model
     at DATA's position and time turned into the body, the cross-product law
-    on them. `field_sim(t, r)` gives the model field in the simulator frame."""
+    on them, for as long as the bound on the attitude's error stays under
+    `drift_max_rad` (math.inf: trusted for ever). `field_sim_T` is the model
+    field in the simulator frame."""
     q: np.ndarray
     law: CrossProductLaw = field(default_factory=CrossProductLaw)
     field_sim_T: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    drift_bias_rad_s: float = DRIFT_BIAS_RAD_S
+    drift_scale: float = DRIFT_SCALE
+    drift_max_rad: float = DRIFT_MAX_RAD
+    drift_rad: float = 0.0
 
     def propagate(self, w_body: np.ndarray, h: float) -> None:
         w = np.asarray(w_body, float)
@@ -98,8 +113,16 @@ class GyroFieldModelBox:
         if n * h > 0.0:
             self.q = quaternion.multiply(self.q, quaternion.about_axis(w / n, n * h))
             self.q = self.q / float(np.linalg.norm(self.q))
+        if h > 0.0:
+            self.drift_rad += (self.drift_bias_rad_s + self.drift_scale * n) * h
+
+    @property
+    def trusted(self) -> bool:
+        return self.drift_rad < self.drift_max_rad
 
     def duty(self, w_body: np.ndarray) -> tuple[float, float]:
+        if not self.trusted:
+            return 0.0, 0.0
         b_body = quaternion.to_matrix(self.q).T @ self.field_sim_T
         return self.law.duty(w_body, b_body)
 
