@@ -5,8 +5,11 @@ configuration, the magnetometer) from the truth, one exchange per physics
 step, in SIL (`sil:satellite`) and under simavr (`simavr:satellite`).
 
 These tests need the firmware half of issue 9 (law_satellite.c, the
-satellite application and its link spellings); until it is merged they fail
-at the build or at the link spelling, by design (nothing is skipped).
+satellite application and its link spellings); nothing is skipped.
+Without a magnetometer the law stops using its model field once its
+gyro-only attitude may be 60 deg off (docs/control.md, "How long the
+model's field is trusted"): with the estimate past 90 deg the
+cross-product law would pump, which is what these tests caught first.
 
 The truths: the cross-product law and B-dot remove the rate across the
 field (their torque is -k w_perp; docs/satellite.md), so the true rate
