@@ -386,11 +386,16 @@ def test_six_dof_parameters_reach_the_rigid_settings():
 
 def test_a_stopped_campaign_resumes_from_its_table(tmp_path):
     """SIGTERM mid-campaign: exit 130, the finished runs are in the table
-    (none marked failed by the stop); the same command then flies the rest."""
+    (none marked failed by the stop); the same command then flies the rest.
+    Enough runs that the table's periodic save (SAVE_EVERY_S) comes before
+    the end, so the signal lands mid-campaign; one that lands after the
+    last run, while the interpreter exits, kills it with SIGTERM's default
+    action and leaves the whole table."""
     import signal
     import time
     out = tmp_path / "mc"
-    command = [sys.executable, "-m", "moonloop", "montecarlo", str(MISSION), "--runs", "6",
+    runs = 30
+    command = [sys.executable, "-m", "moonloop", "montecarlo", str(MISSION), "--runs", str(runs),
                "--seed", "4", "--workers", "2", "--link", "python", "--out", str(out),
                "--no-plots", "--quiet"]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -408,12 +413,13 @@ def test_a_stopped_campaign_resumes_from_its_table(tmp_path):
             proc.kill()
     table, _ = read_table(out)
     done = len(table)
-    assert proc.returncode in (130, 0)           # 0: it had finished before the signal
+    finished = done == runs                      # the signal came after the last run
+    assert proc.returncode == 130 or (finished and proc.returncode in (0, -signal.SIGTERM))
     assert (table["error"] == "").all() and (table["outcome"] != "error").all()
     again = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr
     whole, _ = read_table(out)
-    assert sorted(whole["run"]) == list(range(6)) and done <= 6
-    fresh = run_campaign(CampaignSpec(load_mission(MISSION), 6, 4, "python"),
+    assert sorted(whole["run"]) == list(range(runs)) and done <= runs
+    fresh = run_campaign(CampaignSpec(load_mission(MISSION), runs, 4, "python"),
                          tmp_path / "fresh", Engine(workers=1))
     _same(whole, fresh)
