@@ -45,6 +45,14 @@ PROBES = {
                     "#include <stddef.h>\n#include <stdint.h>\n"
                     "int LLVMFuzzerTestOneInput(const uint8_t *d, size_t n)"
                     "{(void)d; (void)n; return 0;}\n", []),
+    # the in-process libraries (mk/inprocess.mk: libblackbox-APP.so, libmoonsim.so)
+    "shared library": (["cc", "-std=c11", "-D_POSIX_C_SOURCE=200809L", "-fPIC", "-shared",
+                        "-Wl,-Bsymbolic", "-Wl,-z,defs"],
+                       "#include <math.h>\n#include <stdint.h>\n#include <string.h>\n"
+                       "#include <time.h>\n"
+                       "double probe(double x){struct timespec t; clock_gettime(CLOCK_MONOTONIC,&t);"
+                       " return sqrt(x) + (double)strlen(\"x\") + (double)t.tv_sec;}\n",
+                       ["-lm"]),
     "simavr board": (["cc", "-std=c11", "-D_GNU_SOURCE", "-isystem", "/usr/include/simavr",
                       "-isystem", "/usr/include/simavr/parts"],
                      "#include <sim_avr.h>\n#include <sim_elf.h>\n#include <avr_twi.h>\n"

@@ -15,8 +15,14 @@ for pkg in "${DEB_PACKAGES[@]}"; do
     status=$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null || true)
     [[ "$status" == "install ok installed" ]] || missing+=("$pkg")
 done
-# A python3 without venv/ensurepip (Debian's own, bare) needs python3-venv.
-python3 -c 'import venv, ensurepip' 2>/dev/null || missing+=(python3-venv)
+# .venv is made by the python3 on PATH. None at all: Debian's (python3 is
+# only a recommendation of other packages). One without venv/ensurepip
+# (Debian's own, bare) needs python3-venv.
+if ! command -v python3 >/dev/null; then
+    missing+=(python3 python3-venv)
+elif ! python3 -c 'import venv, ensurepip' 2>/dev/null; then
+    missing+=(python3-venv)
+fi
 if ((${#missing[@]})); then
     echo "ensure-deps: installing Debian packages: ${missing[*]}"
     sudo=""
