@@ -104,6 +104,23 @@ class MissionCommands:
         self.events.append(ev)
         return ev
 
+    def _check_end(self) -> None:
+        """After a step: in orbit once the last stage is spent (unless the
+        run has a set length), never off the pad, or out of time. Needs
+        _end_time, _on_pad, _limit, _in_orbit(), elements() and _finish()."""
+        if self._finished:
+            return
+        spent = self._active >= self._n_stages
+        if self._end_time is None and spent and self._in_orbit():
+            self._event("orbit", **{k: v for k, v in self.elements().as_dict().items()
+                                    if k in ("perigee_altitude_m", "apogee_altitude_m",
+                                             "period_s", "inclination_deg")})
+            self._finish("orbit")
+        elif self._on_pad and spent:
+            self._finish("no-liftoff")
+        elif self._t >= self._limit - 1e-9:
+            self._finish("duration" if self._end_time is not None else "time-limit")
+
 
 class Simulator(MissionCommands):
     """See the module docstring. `end_time` (s) makes the run last that long
@@ -544,18 +561,7 @@ class Simulator(MissionCommands):
             q = 0.5 * rho * (ax * ax + ay * ay + az * az)
             if q > mx["q_pa"]:
                 mx["q_pa"] = q
-        if self._finished:
-            return
-        spent = self._active >= self._n_stages
-        if self._end_time is None and spent and self._in_orbit():
-            self._event("orbit", **{k: v for k, v in self.elements().as_dict().items()
-                                    if k in ("perigee_altitude_m", "apogee_altitude_m",
-                                             "period_s", "inclination_deg")})
-            self._finish("orbit")
-        elif self._on_pad and spent:
-            self._finish("no-liftoff")
-        elif self._t >= self._limit - 1e-9:
-            self._finish("duration" if self._end_time is not None else "time-limit")
+        self._check_end()
 
     def _in_orbit(self) -> bool:
         if not self._gravity:

@@ -793,18 +793,7 @@ class RigidLauncher(MissionCommands):
             rho, _ = self._air(alt)
             air = self._air_velocity(self._y[state.R], self._y[state.V])
             mx["q_pa"] = max(mx["q_pa"], 0.5 * rho * float(air @ air))
-        if self._finished:
-            return
-        spent = self._active >= self._n_stages
-        if self._end_time is None and spent and self._in_orbit():
-            self._event("orbit", **{k: v for k, v in self.elements().as_dict().items()
-                                    if k in ("perigee_altitude_m", "apogee_altitude_m",
-                                             "period_s", "inclination_deg")})
-            self._finish("orbit")
-        elif self._on_pad and spent:
-            self._finish("no-liftoff")
-        elif self._t >= self._limit - 1e-9:
-            self._finish("duration" if self._end_time is not None else "time-limit")
+        self._check_end()
 
     def _in_orbit(self) -> bool:
         if not self.mission.gravity:
