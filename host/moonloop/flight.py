@@ -133,7 +133,7 @@ def fly_mission(mission: Any, link: str = "sil", model: str = "auto",
         result = Runner(sim, box, recorder, options).run()
         name = box.name
     wall = time.perf_counter() - wall0
-    # the 3-DOF simulator records each separated stage; the 6-DOF one not yet
+    # both vehicle models record each separated stage (simulator.Jettison)
     known = impacts and hasattr(sim, "jettisoned")
     falls = debris.impacts(mission, sim.jettisoned) if known else []
     return Flight(result.summary, result.aborted, falls, recorder.error_stats(),

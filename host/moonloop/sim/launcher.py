@@ -38,7 +38,7 @@ from .. import frames, guidance, orbit, protocol
 from ..mission import Mission
 from ..models import atmosphere, gravity, vehicle
 from ..signals import ActuatorReadback, SensorSample
-from ..simulator import Event, MissionCommands
+from ..simulator import Event, Jettison, MissionCommands
 from . import integrate, quaternion, state, vec
 from .config import RigidSettings, default_settings
 from .dynamics import derivative
@@ -225,6 +225,7 @@ class RigidLauncher(MissionCommands):
         self._lifted = not self._on_pad
         self._max = {"altitude_m": self._alt(), "speed_m_s": self._speed(), "q_pa": 0.0}
         self._first_apogee: Event | None = None
+        self.jettisoned: list[Jettison] = []      # each separated stage, as it left (debris.py)
         self._attitude_errors: list[float] = []
         self._bench_trace: list[tuple[float, float]] = []   # (t, angle from the vertical), bench only
         self._estimate_errors: list[float] = []
@@ -714,6 +715,12 @@ class RigidLauncher(MissionCommands):
         self._event("burnout", t=t, stage=self._active + 1, **self._flight_detail())
 
     def _separate(self, t: float, early: bool) -> None:
+        # the stage leaves with the stack's state, as the 3-DOF simulator's
+        # does: debris.py flies it down (the same Jettison, the same fall)
+        y = self._y
+        self.jettisoned.append(Jettison(self._active + 1, t,
+                                        tuple(float(c) for c in y[state.R]),
+                                        tuple(float(c) for c in y[state.V])))
         detail = {"stage": self._active + 1, **self._flight_detail()}
         if early:
             detail.update(early=True, propellant_left_kg=self._propellant())
