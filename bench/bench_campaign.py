@@ -2,22 +2,31 @@
 """Campaign throughput on K workers against K times the single-run rate,
 measured in the same bench run, and the overhead per run of each engine.
 
-1. The single-run rate: R runs of the default mission's dispersions, one
-   after the other in this process (Engine(workers=1)), after one untimed
-   run (the imports, the model tables): runs per second.
-2. The local process pool of K workers: K x R runs; its throughput, and
+Every engine flies the same campaign (K x R runs of the default mission's
+dispersions, seed 2): the runs differ (a crashed run falls for minutes, an
+orbit ends at insertion), so only the same runs compare.
+
+1. The single-run rate: the K x R runs one after the other in this process
+   (Engine(workers=1)), after one untimed run (the imports, the model
+   tables): runs per second.
+2. The local process pool of K workers: the same runs; its throughput, and
    that throughput over K x the single-run rate (target >= 80 %).
 3. A dask.distributed LocalCluster of K single-threaded worker processes
    (started, and warmed by K untimed runs, before the clock runs): the same.
-Overhead per run of an engine: the worker time not spent flying,
-(wall x K - the runs' own wall times) / runs: spawning, pickling the
-mission, the scheduler, writing the table.
+
+Overhead per run of an engine: the time its busiest worker (the one whose
+runs flew longest; this process for the single engine) spent not flying,
+over its runs: (wall - that worker's flight time) / its runs. It is what
+the engine adds to each run (spawning, pickling the mission and the row,
+the scheduler, saving the table), without the idle time at the end, when
+the other workers have no runs left: that is the imbalance, printed apart
+as the share of K x wall the workers spent idle or in overhead.
 
 The figures mean what the machine lets them mean: on a machine whose cores
 are shared with other work, K workers do not get K cores. Prints figures;
 never fails on them. Usage:
     .venv/bin/python bench/bench_campaign.py [--workers 2] [--runs-per-worker 3]
-                                             [--link sil|python] [--no-dask]
+                                             [--link sil|inprocess|python] [--no-dask]
 """
 from __future__ import annotations
 
@@ -26,6 +35,7 @@ import os
 import pathlib
 import tempfile
 import time
+from dataclasses import dataclass
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 MISSION = REPO / "missions" / "wikilauncher.toml"
@@ -35,22 +45,39 @@ from moonloop.campaign.runs import CampaignSpec  # noqa: E402
 from moonloop.mission import load_mission  # noqa: E402
 
 
-def timed(spec: CampaignSpec, out: pathlib.Path, engine: Engine) -> tuple[float, float]:
-    """(wall s, sum of the runs' own wall s)."""
+@dataclass(frozen=True)
+class Timing:
+    runs: int
+    wall_s: float
+    flying_s: float          # the runs' own wall times, summed
+    busiest_s: float         # the flight time of the worker that flew longest
+    busiest_runs: int        # and its runs
+
+    @property
+    def overhead_ms(self) -> float:
+        """What the engine adds to each run of its busiest worker."""
+        return 1e3 * (self.wall_s - self.busiest_s) / self.busiest_runs
+
+
+def timed(spec: CampaignSpec, out: pathlib.Path, engine: Engine) -> Timing:
     t0 = time.perf_counter()
     table = run_campaign(spec, out, engine)
     wall = time.perf_counter() - t0
     bad = table[table["outcome"] == "error"]
     if len(bad):
         raise SystemExit(f"bench: {len(bad)} runs failed: {bad['error'].iloc[0]}")
-    return wall, float(table["wall_s"].sum())
+    per_worker = table.groupby("worker")["wall_s"].agg(["sum", "count"])
+    busiest = per_worker.loc[per_worker["sum"].idxmax()]
+    return Timing(len(table), wall, float(table["wall_s"].sum()), float(busiest["sum"]),
+                  int(busiest["count"]))
 
 
-def report(name: str, runs: int, k: int, wall: float, flying: float, single_rate: float) -> None:
-    rate = runs / wall
-    print(f"{name:<22} {runs:>4} runs in {wall:7.2f} s: {rate:6.3f} runs/s = "
-          f"{100 * rate / (k * single_rate):5.1f} % of {k} x single "
-          f"(target >= 80 %); overhead {1e3 * (wall * k - flying) / runs:7.1f} ms/run")
+def report(name: str, t: Timing, k: int, single_rate: float) -> None:
+    rate = t.runs / t.wall_s
+    print(f"{name:<22} {t.runs:>4} runs in {t.wall_s:7.2f} s: {rate:6.3f} runs/s = "
+          f"{100 * rate / (k * single_rate):5.1f} % of {k} x single (target >= 80 %); "
+          f"overhead {t.overhead_ms:7.1f} ms/run; "
+          f"not flying {100 * (1 - t.flying_s / (k * t.wall_s)):4.1f} % of {k} x wall")
 
 
 def main() -> None:
@@ -69,15 +96,13 @@ def main() -> None:
         # one campaign of one run untimed: the imports (pyarrow, pymsis...) and
         # the model tables once, inherited by the pool's forked workers
         run_campaign(CampaignSpec(mission, 1, 0, args.link), out / "warm", Engine(workers=1))
-        single = CampaignSpec(mission, r, 1, args.link)
-        wall1, fly1 = timed(single, out / "single", Engine(workers=1))
-        rate1 = r / wall1
-        print(f"{'single (in process)':<22} {r:>4} runs in {wall1:7.2f} s: {rate1:6.3f} runs/s "
-              f"({fly1 / r:.2f} s of flight per run; overhead "
-              f"{1e3 * (wall1 - fly1) / r:.1f} ms/run)")
         many = CampaignSpec(mission, k * r, 2, args.link)
-        wall, flying = timed(many, out / "pool", Engine(workers=k))
-        report(f"process pool K={k}", k * r, k, wall, flying, rate1)
+        single = timed(many, out / "single", Engine(workers=1))
+        rate1 = single.runs / single.wall_s
+        print(f"{'single (in process)':<22} {single.runs:>4} runs in {single.wall_s:7.2f} s: "
+              f"{rate1:6.3f} runs/s ({single.flying_s / single.runs:.2f} s of flight per run; "
+              f"overhead {single.overhead_ms:.1f} ms/run)")
+        report(f"process pool K={k}", timed(many, out / "pool", Engine(workers=k)), k, rate1)
         if not args.no_dask:
             from distributed import Client, LocalCluster
             t0 = time.perf_counter()
@@ -87,8 +112,8 @@ def main() -> None:
                 # each worker is a fresh process: its imports and tables, untimed
                 run_campaign(CampaignSpec(mission, k, 3, args.link), out / "dask-warm",
                              Engine(client=client))
-                wall, flying = timed(many, out / "dask", Engine(client=client))
-            report(f"dask LocalCluster K={k}", k * r, k, wall, flying, rate1)
+                pooled = timed(many, out / "dask", Engine(client=client))
+            report(f"dask LocalCluster K={k}", pooled, k, rate1)
             print(f"  (the cluster's start, not counted: {start:.2f} s)")
 
 
