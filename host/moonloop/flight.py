@@ -118,18 +118,23 @@ def fly_mission(mission: Any, link: str = "sil", model: str = "auto",
     six = six_dof_of(mission, model)
     sim = _simulator(mission, six, end_time)
     recorder = MemoryRecorder(keep_states)
+    # A state row each step only when something reads it: the states kept,
+    # or the 6-DOF error columns' statistics (the 3-DOF rows have none).
+    # Otherwise the first and the last rows only: a campaign run of the
+    # 3-DOF model spent a tenth of its time on rows nobody read.
+    every_row = keep_states or six
     wall0 = time.perf_counter()
     if link == PYTHON_LINK:
         if six:
             raise FlightError("link python flies the 3-DOF guidance law only (model 3dof)")
         if link_delay_s or link_loss:
             raise FlightError("link python has no wire: no link delay or loss")
-        result = _fly_python(sim, recorder)
+        result = _fly_python(sim, recorder, every_row)
         name = PYTHON_LINK
     else:
         box = _make_link(link, six, link_delay_s, link_loss, net_seed, link_options)
         options = RunOptions(timeout_s=mission.timeout_s, retries=mission.retries,
-                             diag=False, check_init=True)
+                             diag=False, check_init=True, step_records=every_row)
         result = Runner(sim, box, recorder, options).run()
         name = box.name
     wall = time.perf_counter() - wall0
@@ -172,8 +177,9 @@ def _make_link(spec: str, six: bool, delay_s: float, loss: float, net_seed: int,
         raise FlightError(str(e)) from None
 
 
-def _fly_python(sim: Any, recorder: MemoryRecorder) -> RunResult:
-    """The runner's data loop with the Python guidance law for the box."""
+def _fly_python(sim: Any, recorder: MemoryRecorder, every_row: bool = True) -> RunResult:
+    """The runner's data loop with the Python guidance law for the box
+    (every step's state row, or the first and the last only)."""
     from .guidance import Guidance
     from .runner import RunStats
     box = Guidance(sim.init).command
@@ -184,7 +190,8 @@ def _fly_python(sim: Any, recorder: MemoryRecorder) -> RunResult:
             break
         ctrl = box(sim.data())
         sim.apply(ctrl)
-        recorder.state(sim.state_row())
+        if every_row or not stats.steps:
+            recorder.state(sim.state_row())
         stats.steps += 1
         sim.step()
     recorder.state(sim.state_row())
