@@ -72,12 +72,17 @@ def timed(spec: CampaignSpec, out: pathlib.Path, engine: Engine) -> Timing:
                   int(busiest["count"]))
 
 
-def report(name: str, t: Timing, k: int, single_rate: float) -> None:
-    rate = t.runs / t.wall_s
+def report(name: str, t: Timing, k: int, single: Timing) -> None:
+    """The throughput over K x the single rate is, to within rounding, the
+    single run's flight time over this engine's (below 1 when the K
+    workers do not get K free cores) times the share of K x wall spent
+    flying (the rest is overhead and idle workers)."""
+    rate, single_rate = t.runs / t.wall_s, single.runs / single.wall_s
     print(f"{name:<22} {t.runs:>4} runs in {t.wall_s:7.2f} s: {rate:6.3f} runs/s = "
           f"{100 * rate / (k * single_rate):5.1f} % of {k} x single (target >= 80 %); "
           f"overhead {t.overhead_ms:7.1f} ms/run; "
-          f"not flying {100 * (1 - t.flying_s / (k * t.wall_s)):4.1f} % of {k} x wall")
+          f"not flying {100 * (1 - t.flying_s / (k * t.wall_s)):4.1f} % of {k} x wall; "
+          f"a run flies in {t.flying_s / single.flying_s:4.2f} x its single time")
 
 
 def main() -> None:
@@ -102,7 +107,7 @@ def main() -> None:
         print(f"{'single (in process)':<22} {single.runs:>4} runs in {single.wall_s:7.2f} s: "
               f"{rate1:6.3f} runs/s ({single.flying_s / single.runs:.2f} s of flight per run; "
               f"overhead {single.overhead_ms:.1f} ms/run)")
-        report(f"process pool K={k}", timed(many, out / "pool", Engine(workers=k)), k, rate1)
+        report(f"process pool K={k}", timed(many, out / "pool", Engine(workers=k)), k, single)
         if not args.no_dask:
             from distributed import Client, LocalCluster
             t0 = time.perf_counter()
@@ -113,7 +118,7 @@ def main() -> None:
                 run_campaign(CampaignSpec(mission, k, 3, args.link), out / "dask-warm",
                              Engine(client=client))
                 pooled = timed(many, out / "dask", Engine(client=client))
-            report(f"dask LocalCluster K={k}", pooled, k, rate1)
+            report(f"dask LocalCluster K={k}", pooled, k, single)
             print(f"  (the cluster's start, not counted: {start:.2f} s)")
 
 
