@@ -8,7 +8,8 @@ orbit ends at insertion), so only the same runs compare.
 
 1. The single-run rate: the K x R runs one after the other in this process
    (Engine(workers=1)), after one untimed run (the imports, the model
-   tables): runs per second.
+   tables): runs per second, and the CPU time per run (steadier than the
+   wall time on a loaded machine).
 2. The local process pool of K workers: the same runs; its throughput, and
    that throughput over K x the single-run rate (target >= 80 %).
 3. A dask.distributed LocalCluster of K single-threaded worker processes
@@ -102,11 +103,13 @@ def main() -> None:
         # the model tables once, inherited by the pool's forked workers
         run_campaign(CampaignSpec(mission, 1, 0, args.link), out / "warm", Engine(workers=1))
         many = CampaignSpec(mission, k * r, 2, args.link)
+        cpu0 = time.process_time()       # this process flies them: its CPU time, per run
         single = timed(many, out / "single", Engine(workers=1))
+        cpu = (time.process_time() - cpu0) / single.runs
         rate1 = single.runs / single.wall_s
         print(f"{'single (in process)':<22} {single.runs:>4} runs in {single.wall_s:7.2f} s: "
-              f"{rate1:6.3f} runs/s ({single.flying_s / single.runs:.2f} s of flight per run; "
-              f"overhead {single.overhead_ms:.1f} ms/run)")
+              f"{rate1:6.3f} runs/s ({single.flying_s / single.runs:.2f} s of flight per run, "
+              f"{cpu:.3f} s CPU; overhead {single.overhead_ms:.1f} ms/run)")
         report(f"process pool K={k}", timed(many, out / "pool", Engine(workers=k)), k, single)
         if not args.no_dask:
             from distributed import Client, LocalCluster
