@@ -8,8 +8,9 @@ orbit ends at insertion), so only the same runs compare.
 
 1. The single-run rate: the K x R runs one after the other in this process
    (Engine(workers=1)), after one untimed run (the imports, the model
-   tables): runs per second, and the CPU time per run (steadier than the
-   wall time on a loaded machine).
+   tables): runs per second, and this process's CPU time per run
+   (steadier than the wall time on a loaded machine; over sil it leaves
+   out the black box's own process).
 2. The local process pool of K workers: the same runs; its throughput, and
    that throughput over K x the single-run rate (target >= 80 %).
 3. A dask.distributed LocalCluster of K single-threaded worker processes
