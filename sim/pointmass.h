@@ -15,7 +15,7 @@
 #include <stdint.h>
 
 #define PM_API __attribute__((visibility("default")))
-#define PM_VERSION 2
+#define PM_VERSION 3
 
 /* Density and pressure against geometric altitude: two uniform grids of
  * their logarithms (below and above split_m), interpolated linearly; zero

@@ -128,8 +128,11 @@ def fly_mission(mission: Any, link: str = "sil", model: str = "auto",
         name = PYTHON_LINK
     else:
         box = _make_link(link, six, link_delay_s, link_loss, net_seed, link_options)
+        # per-step records only where they are kept or feed the error
+        # statistics (the 6-DOF rows): else the in-process box flies the
+        # simulator's compiled loop (Runner._fly_law)
         options = RunOptions(timeout_s=mission.timeout_s, retries=mission.retries,
-                             diag=False, check_init=True)
+                             diag=False, check_init=True, step_records=keep_states or six)
         result = Runner(sim, box, recorder, options).run()
         name = box.name
     wall = time.perf_counter() - wall0

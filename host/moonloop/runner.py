@@ -24,6 +24,7 @@ from typing import Any, Callable, Protocol
 
 from . import protocol
 from .clock import ClockSettings, CommandBook, emulated_latency_s, link_clock
+from .models.pointmass import FLY_CTRL, FLY_LAW, FLY_STEP
 from .protocol import Ctrl, ProtocolError
 from .transports.base import Link, SensorSample, supports_plant, supports_split_plant
 
@@ -290,7 +291,10 @@ class Runner:
         # Links with no virtual sensors (sil without a sensor source, serial,
         # tcp) say so; the others get the samples before each DATA.
         uses_sensors = getattr(self.link, "uses_sensors", True)
+        law = self._compiled_law(uses_sensors)
         while not sim.finished:
+            if law is not None and stats.steps and self._fly_law(law):
+                continue
             data = sim.data()
             text = protocol.format_data(data)
             t_text = text[6:text.index(",", 6)]
@@ -327,6 +331,62 @@ class Runner:
             sim.step()
         if opt.progress is not None:
             opt.progress(self._last_good_t or 0.0)
+
+    # ---- the compiled flight loop (in process, no records) ---------------------------
+    def _compiled_law(self, uses_sensors: bool) -> Any:
+        """The link's law as the simulator's compiled loop calls it, when
+        this run can fly it there: a link that offers one (InProcessLink.
+        law_entry), a simulator that has the loop (Simulator.fly_law), no
+        per-step records, no pacing, no sensors. Else None."""
+        opt = self.opt
+        entry = getattr(self.link, "law_entry", None)
+        fly = getattr(self.sim, "fly_law", None)
+        if (opt.step_records or opt.realtime or uses_sensors or not callable(entry)
+                or not callable(fly)):
+            return None
+        got = entry()
+        if got is None:
+            return None
+        address, fields = got
+        flight = getattr(self.sim, "_flight", None)
+        if flight is None or fields & ~flight.data_fields:
+            return None                  # the law reads a field the loop does not give
+        return flight.law(address)
+
+    def _fly_law(self, law: Any) -> bool:
+        """Steps flown by the compiled loop up to the next one that needs the
+        simulator, counted as the text path counts them (one DATA sent, one
+        CTRL received and applied each; the latency, the loop's time per
+        step). False when the law refused the DATA: that step goes through
+        the text (which names the problem)."""
+        sim, opt, stats = self.sim, self.opt, self.stats
+        n = 1 << 40
+        if opt.progress is not None:
+            n = opt.progress_every - stats.steps % opt.progress_every
+        start = time.perf_counter()
+        run = sim.fly_law(law, n)
+        took = time.perf_counter() - start
+        flown = run.flown
+        if not flown:
+            return False
+        stats.steps += flown
+        stats.data_sent += flown
+        stats.received += flown
+        stats.not_unit += run.not_unit
+        stats.latencies_s.extend([took / flown] * flown)
+        self._last_good_t = run.t
+        self._last_good_text = protocol.format_number(run.t)
+        if run.reason == FLY_CTRL:            # a change of command: the simulator's
+            assert run.ctrl is not None
+            st, nt, rt, u, v, w = run.ctrl
+            sim.apply(Ctrl(self._last_good_text, st, nt, rt, u, v, w,
+                           protocol.unit_error(u, v, w)))
+            sim.step()
+        elif run.reason == FLY_STEP:          # a step with an event inside
+            sim.step()
+        if opt.progress is not None and stats.steps % opt.progress_every == 0:
+            opt.progress(run.t)
+        return run.reason != FLY_LAW
 
     # ---- the deadline clock (3-DOF) --------------------------------------------
     def _deadline_loop(self, book: "CommandBook[Ctrl]") -> None:

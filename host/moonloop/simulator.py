@@ -54,6 +54,22 @@ class Jettison:
     velocity_m_s: tuple[float, float, float]
 
 
+@dataclass(frozen=True)
+class LawRun:
+    """What Simulator.fly_law did: `reason` (models/pointmass.FLY_*), the
+    steps whose DATA the law answered (`flown`), of them those whose vector
+    was not unit within float32 rounding, the last CTRL's numbers (St, Nt,
+    Rt, Ut, Vt, Wt) and the T of its DATA. FLY_CTRL: that CTRL changes St,
+    Nt or Rt and is not applied yet (the caller applies it, then steps);
+    FLY_STEP: it is applied, the step is not taken (the caller steps);
+    FLY_LAW: the law refused the last DATA (not counted in flown)."""
+    reason: int
+    flown: int
+    not_unit: int
+    ctrl: tuple[float, float, float, float, float, float] | None
+    t: float
+
+
 class MissionCommands:
     """How both vehicle models honour CTRL's St and Nt, and record events:
     a change of St is an event, St = 0 aborts for good, an Nt ahead of the
@@ -182,6 +198,16 @@ class Simulator(MissionCommands):
         self._max = {"altitude_m": self._alt(), "speed_m_s": self._speed(), "q_pa": 0.0}
         self._first_apogee: Event | None = None
         self.jettisoned: list[Jettison] = []      # each separated stage, as it left
+        # The steady step and the flight loop, compiled (sim/flight.c): every
+        # step that has no event inside it is flown there, whatever the link.
+        self._flight = pointmass.FlightState(self._integrator)
+        f = self._flight.c
+        f.dt, f.gm, f.limit = self._dt, self._gm, self._limit
+        f.floor_r = self._radius + mission.orbit_min_perigee_m
+        f.standard_top_m = atmosphere.STANDARD_TOP_M
+        f.gravity, f.has_end_time = bool(self._gravity), end_time is not None
+        f.n_stages = self._n_stages
+        self._stage_key: tuple[int, float] | None = None
 
     # ---- set-up --------------------------------------------------------------------
     def _place_on_pad(self) -> None:
@@ -239,8 +265,17 @@ class Simulator(MissionCommands):
         self._apply_attitude(ctrl.Ut, ctrl.Vt, ctrl.Wt)
 
     def step(self) -> None:
-        """Advance by TimeStep (or less, to the instant of ground contact)."""
+        """Advance by TimeStep (or less, to the instant of ground contact):
+        the compiled steady step (sim/flight.c) when nothing happens inside
+        the step, else the segments and events below."""
         if self._finished:
+            return
+        fl = self._flight
+        self._load()
+        if fl.step(fl.c, fl.end):
+            self._store()
+            if fl.end[0]:
+                self._check_end()
             return
         target = (self._step_index + 1) * self._dt
         for _ in range(_MAX_SEGMENTS):
@@ -549,19 +584,92 @@ class Simulator(MissionCommands):
 
     # ---- after each step ------------------------------------------------------------
     def _after_step(self) -> None:
-        alt, speed = self._alt(), self._speed()
+        """The run's maxima (max q below the standard atmosphere's top, far
+        above it), by the compiled step's own code, then the end check."""
+        fl = self._flight
+        self._load()
+        fl.after(fl.c)
+        f = fl.c
         mx = self._max
-        if alt > mx["altitude_m"]:
-            mx["altitude_m"] = alt
-        if speed > mx["speed_m_s"]:
-            mx["speed_m_s"] = speed
-        if alt < atmosphere.STANDARD_TOP_M:          # max q is far below this
-            rho, _ = self._air(alt)
-            ax, ay, az = self._air_velocity()
-            q = 0.5 * rho * (ax * ax + ay * ay + az * az)
-            if q > mx["q_pa"]:
-                mx["q_pa"] = q
+        mx["altitude_m"], mx["speed_m_s"], mx["q_pa"] = f.max_alt, f.max_speed, f.max_q
         self._check_end()
+
+    # ---- the compiled step's state (sim/flight.h) --------------------------------------
+    def _load(self) -> None:
+        """This simulator's state into its pm_flight (lossless: doubles)."""
+        f = self._flight.c
+        s = f.s
+        s[0], s[1], s[2], s[3], s[4], s[5] = (self._x, self._y, self._z,
+                                              self._vx, self._vy, self._vz)
+        f.t, f.step_index, f.prop = self._t, self._step_index, self._prop
+        mx = self._max
+        f.max_alt, f.max_speed, f.max_q = mx["altitude_m"], mx["speed_m_s"], mx["q_pa"]
+        f.on_pad, f.finished, f.inserted, f.aborted = (self._on_pad, self._finished,
+                                                       self._inserted, self._aborted)
+        f.active, f.stage_state = self._active, pointmass.STAGE_STATES[self._stage_state]
+        f.t_ign, f.sep_due = self._ignition_t, self._sep_due
+        st = self._st
+        f.has_st = st is not None
+        f.st = st if st is not None else 0.0
+        u, p = self._u, self._u_prev
+        f.u[0], f.u[1], f.u[2] = u
+        f.u_prev[0], f.u_prev[1], f.u_prev[2] = p
+        rt = self._rt
+        f.rt = rt
+        key = (self._active, rt)
+        if key != self._stage_key:
+            self._stage_key = key
+            self._load_stage(rt)
+
+    def _load_stage(self, rt: float) -> None:
+        """What stays the same while the stage and the throttle do."""
+        f, veh, active = self._flight.c, self._veh, self._active
+        f.cda = veh.drag_area(active)
+        upper = veh.upper_mass(active)
+        if active < self._n_stages:
+            stage = veh.stages[active]
+            f.mass_base, f.mt, f.mf = upper + stage.dry_kg, upper + stage.wet_kg, upper + stage.dry_kg
+            f.full_flow, f.full_thrust = stage.mass_flow, stage.thrust_n
+            f.kp, f.loss = stage.pressure_terms(rt)
+            curve = stage.curve
+            f.curve = (self._integrator._null if curve.is_constant
+                       else self._integrator._curve(curve).c)
+        else:
+            f.mass_base = f.mt = f.mf = upper
+            f.full_flow = f.full_thrust = f.kp = f.loss = 0.0
+            f.curve = self._integrator._null
+
+    def _store(self) -> None:
+        """What a compiled step changes, back from pm_flight."""
+        f = self._flight.c
+        s = f.s
+        self._x, self._y, self._z, self._vx, self._vy, self._vz = s[0], s[1], s[2], s[3], s[4], s[5]
+        self._t, self._step_index, self._prop = f.t, f.step_index, f.prop
+        mx = self._max
+        mx["altitude_m"], mx["speed_m_s"], mx["q_pa"] = f.max_alt, f.max_speed, f.max_q
+
+    def fly_law(self, law, n: int) -> "LawRun":
+        """Up to n whole steps with a compiled law called directly on DATA's
+        fields (pointmass.FlightState.fly, sim/flight.c), back here at the
+        first step that needs this class: see LawRun. `law` is a pm_law_fn
+        (FlightState.law of the in-process firmware's inproc_law_step)."""
+        fl = self._flight
+        if self._finished:
+            return LawRun(pointmass.FLY_FINISHED, 0, 0, None, self._t)
+        self._load()
+        f = fl.c
+        f.bad_attitude = f.not_unit = 0
+        reason, flown = fl.fly(law, n)
+        self._store()
+        u, p = f.u, f.u_prev
+        self._u, self._u_prev = (u[0], u[1], u[2]), (p[0], p[1], p[2])
+        if f.bad_attitude:
+            self._counts["bad_attitude"] += int(f.bad_attitude)
+        c = f.ctrl
+        ctrl = (c[0], c[1], c[2], c[3], c[4], c[5]) if flown else None
+        if reason == pointmass.FLY_END:
+            self._check_end()
+        return LawRun(reason, flown, int(f.not_unit), ctrl, f.law_t)
 
     def _in_orbit(self) -> bool:
         if not self._gravity:

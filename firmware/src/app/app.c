@@ -572,6 +572,19 @@ void app_set_terminator(uint8_t terminator)
     s_app.terminator = terminator;
 }
 
+#ifdef INPROC_APP_NAME
+void app_law_step(const float *data, law_ctrl *out)
+{
+    law_compute(data, out);
+    law_accept(data, out);
+    s_app.parser.counters.blocks_ok++; /* as accept_block counts the DATA */
+    if (out->held) {
+        APP_COUNT(s_app.held_commands);
+    }
+    app_write_actuators();
+}
+#endif
+
 void app_set_padding(bool pad_to_512)
 {
     s_app.pad_to_512 = pad_to_512;

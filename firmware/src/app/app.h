@@ -18,4 +18,13 @@ void app_set_terminator(uint8_t terminator);
  * built with -DAPP_PAD_TO_512=1). */
 void app_set_padding(bool pad_to_512);
 
+#ifdef INPROC_APP_NAME
+#include "control/law.h"
+/* In-process builds only (hal/inproc/inproc.h, inproc_law_step): one valid
+ * DATA's work without its text, on the fields as the parser converts them
+ * (data[PROTO_DATA_*]): the law's reply and acceptance, and the counts and
+ * actuators a valid DATA updates, as app_on_data does. */
+void app_law_step(const float *data, law_ctrl *out);
+#endif
+
 #endif

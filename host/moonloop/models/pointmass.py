@@ -30,7 +30,7 @@ REPO_ROOT = pathlib.Path(__file__).resolve().parents[3]
 # Found from the package's place in the repository (as the native black
 # box is); MOONLOOP_SIM_LIBRARY names another build.
 DEFAULT_LIBRARY = REPO_ROOT / "build" / "native" / "libmoonsim.so"
-PM_VERSION = 2               # sim/pointmass.h
+PM_VERSION = 3               # sim/pointmass.h
 
 _CDEF = """
 typedef struct {
@@ -56,7 +56,31 @@ void pm_air(const pm_atmosphere *a, double alt_m, double out[2]);
 double pm_mass_at(const pm_segment *seg, double t);
 void pm_acc(const pm_segment *seg, double t, const double s[6], double out[3]);
 void pm_rk4(const pm_segment *seg, double t0, const double s[6], double h, double out[6]);
+typedef _Bool (*pm_law_fn)(const double *data, double *ctrl);
+typedef struct {
+    pm_segment seg;
+    const pm_curve *curve;
+    double dt, gm, floor_r, limit, standard_top_m;
+    int32_t gravity, has_end_time, n_stages;
+    int32_t active, stage_state, aborted, on_pad, inserted, finished, has_st;
+    double st, rt, u[3], u_prev[3], cda, mass_base, mt, mf, full_flow, full_thrust, kp, loss;
+    double t_ign, sep_due, t;
+    int64_t step_index;
+    double s[6], prop, max_alt, max_speed, max_q;
+    int64_t bad_attitude, not_unit;
+    double ctrl[6], law_t;
+} pm_flight;
+int pm_flight_size(void);
+int32_t pm_flight_step(pm_flight *f, int32_t *end);
+int32_t pm_flight_after(pm_flight *f);
+int32_t pm_flight_fly(pm_flight *f, pm_law_fn law, int64_t n, int64_t *flown);
+uint32_t pm_flight_data_fields(void);
+void pm_flight_data(const pm_flight *f, double *data);
 """
+# pm_flight_fly's reasons (sim/flight.h)
+FLY_COUNT, FLY_CTRL, FLY_STEP, FLY_END, FLY_LAW, FLY_FINISHED = range(6)
+# pm_flight.stage_state
+STAGE_STATES = {"ready": 0, "burning": 1, "coasting": 2, "spent": 3}
 
 
 class SimLibraryError(RuntimeError):
@@ -90,6 +114,10 @@ def library() -> tuple[Any, Any]:
     if version != PM_VERSION:
         raise SimLibraryError(f"{path} is version {version}, this package wants "
                               f"{PM_VERSION}: rebuild it with `make inprocess`")
+    if lib.pm_flight_size() != ffi.sizeof("pm_flight"):
+        raise SimLibraryError(f"{path}: its pm_flight is {lib.pm_flight_size()} bytes, this "
+                              f"package's {ffi.sizeof('pm_flight')}: rebuild it with "
+                              "`make inprocess`")
     return ffi, lib
 
 
@@ -197,3 +225,40 @@ class Segment:
 
     def mass_at(self, t: float) -> float:
         return self._pm_mass_at(self._seg, t)
+
+
+class FlightState:
+    """One simulator's pm_flight (sim/flight.h): its steady step and its
+    flight loop, on the planet and air of `segment`. The simulator loads its
+    state into `c` before a call and reads it back after."""
+
+    def __init__(self, segment: Segment) -> None:
+        ffi, lib = library()
+        self.segment = segment
+        f = ffi.new("pm_flight *")
+        seg = segment._seg                      # planet and air, copied
+        f.seg.gm, f.seg.radius, f.seg.w, f.seg.j2 = seg.gm, seg.radius, seg.w, seg.j2
+        f.seg.axis[0], f.seg.axis[1], f.seg.axis[2] = seg.axis[0], seg.axis[1], seg.axis[2]
+        f.seg.top_m, f.seg.atmosphere = seg.top_m, seg.atmosphere
+        self.c = f
+        self.end = ffi.new("int32_t *")
+        self.flown = ffi.new("int64_t *")
+        self.step = lib.pm_flight_step
+        self.after = lib.pm_flight_after
+        self._fly = lib.pm_flight_fly
+        self._ffi = ffi
+        self.data_fields = int(lib.pm_flight_data_fields())
+
+    def __deepcopy__(self, memo: dict) -> "FlightState":
+        import copy
+        return FlightState(copy.deepcopy(self.segment, memo))
+
+    def law(self, address: int) -> Any:
+        """A law function at `address` (another library's, e.g. the
+        in-process firmware's inproc_law_step) as this library calls it."""
+        return self._ffi.cast("pm_law_fn", address)
+
+    def fly(self, law: Any, n: int) -> tuple[int, int]:
+        """pm_flight_fly: (reason, law calls)."""
+        reason = self._fly(self.c, law, n, self.flown)
+        return int(reason), int(self.flown[0])

@@ -31,7 +31,7 @@ from .stream import StreamLink
 # native black box, so `--link inprocess` works from any directory.
 REPO_ROOT = pathlib.Path(__file__).resolve().parents[3]
 NATIVE_DIR = REPO_ROOT / "build" / "native"
-INPROC_VERSION = 1          # firmware/src/hal/inproc/inproc.h
+INPROC_VERSION = 2          # firmware/src/hal/inproc/inproc.h
 OUT_MAX = 8192              # INPROC_OUT_MAX
 IN_CHUNK = 2048             # bytes given to the box per call (INPROC_IN_MAX is 4096)
 TERMINATORS = {b"\x00": 0, b";": ord(";"), b"\r": ord("\r"), b"\n": ord("\n")}
@@ -52,6 +52,11 @@ uint32_t inproc_read(uint8_t *out, uint32_t cap);
 void inproc_set_sensors(const inproc_sample *sample);
 bool inproc_tick(uint32_t t_us, const inproc_sample *sample, inproc_act *out);
 void inproc_get_counters(inproc_counters *out);
+bool inproc_law_step(const double *data, double *ctrl);
+uint32_t inproc_law_fields(void);
+bool inproc_parse_number(const char *text, float *out);
+bool inproc_field_format(double x, char *out, uint32_t cap);
+double inproc_reply_number(float v);
 """
 
 
@@ -288,6 +293,27 @@ class InProcessLink(StreamLink):
         s.accel_m_s2[0], s.accel_m_s2[1], s.accel_m_s2[2] = values[3], values[4], values[5]
         s.temp_c = values[6]
         return True
+
+    # ---- the law without the text (the campaign's flight loop) ----------------------------
+    def law_entry(self) -> tuple[int, int] | None:
+        """(address of this box's inproc_law_step, the DATA fields its law
+        reads): its law called directly on DATA's fields, with the rounding
+        the text would give them (inproc.h), by the simulator's compiled
+        flight loop (Simulator.fly_law). None when the box is not open, runs
+        in plant mode or reads its sensors (the loop shows it none)."""
+        lib = self._lib
+        if lib is None or not self._open or self.plant or self.uses_sensors:
+            return None
+        ffi = self._ffi
+        return (int(ffi.cast("uintptr_t", lib.inproc_law_step)), int(lib.inproc_law_fields()))
+
+    def parse_number(self, text: str) -> float | None:
+        """The firmware's number parser on one field's text (float32), None
+        when it refuses it."""
+        if self._lib is None:
+            raise LinkError(f"{self.name}: not open")
+        out = self._ffi.new("float *")
+        return float(out[0]) if self._lib.inproc_parse_number(text.encode("ascii"), out) else None
 
     # ---- counters ---------------------------------------------------------------------
     def box_counters(self) -> dict[str, int]:

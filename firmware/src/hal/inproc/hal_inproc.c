@@ -8,6 +8,9 @@
  * the pipe-driven box serves stdin before its next TICK line. */
 #include "hal/inproc/inproc.h"
 
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -17,6 +20,7 @@
 #include "hal/posix/outputs.h"
 #include "hal/posix/vbus.h"
 #include "hal/ring.h"
+#include "proto/proto.h"
 
 #ifndef INPROC_APP_NAME
 #define INPROC_APP_NAME "guidance"
@@ -363,4 +367,221 @@ void inproc_get_counters(inproc_counters *out)
     out->rx_errors = inproc.counters.rx_errors;
     out->tx_overruns = inproc.counters.tx_overruns;
     out->polls = inproc.polls;
+}
+
+/* ---- the law without the text (inproc_law_step) ---------------------------- */
+
+/* Powers of ten, exact in uint64 and (to 10^22) in double. */
+static const uint64_t inproc_pow10_u64[20] = {
+    1u, 10u, 100u, 1000u, 10000u, 100000u, 1000000u, 10000000u, 100000000u, 1000000000u,
+    10000000000u, 100000000000u, 1000000000000u, 10000000000000u, 100000000000000u,
+    1000000000000000u, 10000000000000000u, 100000000000000000u, 1000000000000000000u,
+    10000000000000000000u};
+
+#define INPROC_G15_MIN 1e14   /* 15 significant digits: N in [10^14, 10^15) */
+#define INPROC_G15_END 1e15
+
+/* printf's "%.15g" of x without printf, for 1e-5 <= |x| < 1e15 (false
+ * outside, or when the decimal exponent cannot be settled): the 15-digit
+ * decimal of x's exact binary value rounded half to even, as glibc and
+ * Python round, by integer arithmetic; then %g's layout. */
+static bool inproc_g15_fast(double x, char *out)
+{
+    const double a = fabs(x);
+    if (!(a >= 1e-5 && a < INPROC_G15_END)) {
+        return false;
+    }
+    int e2 = 0;
+    const double fr = frexp(a, &e2);
+    const uint64_t m = (uint64_t)ldexp(fr, 53);    /* a = m 2^(e2 - 53), exactly */
+    const int shift = 53 - e2;                     /* 3 .. 69 in this range */
+    int e10 = (int)floor(log10(a));
+    uint64_t n = 0;
+    bool found = false;
+    for (uint8_t tries = 0; tries < 3u && !found; tries++) {
+        const int k = 14 - e10;
+        if (k < 0 || k > 19) {
+            return false;
+        }
+        const unsigned __int128 p = (unsigned __int128)m * inproc_pow10_u64[k];
+        const unsigned __int128 q = p >> shift;
+        const unsigned __int128 r = p - (q << shift);
+        const unsigned __int128 half = (unsigned __int128)1 << (shift - 1);
+        n = (uint64_t)q;
+        if (r > half || (r == half && (n & 1u) != 0u)) {
+            n++;
+        }
+        if ((double)n < INPROC_G15_MIN) {
+            e10--;
+        } else if (!((double)n < INPROC_G15_END)) {
+            e10++;
+        } else {
+            found = true;
+        }
+    }
+    if (!found || e10 < -5 || e10 > 14) {
+        return false;
+    }
+    char digits[15];
+    for (int8_t i = 14; i >= 0; i--) {
+        digits[i] = (char)('0' + n % 10u);
+        n /= 10u;
+    }
+    int8_t last = 14; /* trailing zeros dropped, as %g does */
+    while (last > 0 && digits[last] == '0') {
+        last--;
+    }
+    uint8_t len = 0;
+    if (x < 0.0) {
+        out[len++] = '-';
+    }
+    if (e10 >= -4) { /* fixed notation */
+        if (e10 >= 0) {
+            for (int8_t i = 0; i <= e10; i++) {
+                out[len++] = digits[i];
+            }
+            if (last > e10) {
+                out[len++] = '.';
+                for (int8_t i = (int8_t)(e10 + 1); i <= last; i++) {
+                    out[len++] = digits[i];
+                }
+            }
+        } else {
+            out[len++] = '0';
+            out[len++] = '.';
+            for (int8_t i = -1; i > e10; i--) {
+                out[len++] = '0';
+            }
+            for (int8_t i = 0; i <= last; i++) {
+                out[len++] = digits[i];
+            }
+        }
+    } else { /* e10 == -5: d.ddde-05 */
+        out[len++] = digits[0];
+        if (last > 0) {
+            out[len++] = '.';
+            for (int8_t i = 1; i <= last; i++) {
+                out[len++] = digits[i];
+            }
+        }
+        memcpy(out + len, "e-05", 4);
+        len = (uint8_t)(len + 4u);
+    }
+    out[len] = '\0';
+    return true;
+}
+
+/* x as the host writes a DATA field: protocol.format_number's 15
+ * significant digits (the same digits and exponent: its other spellings,
+ * ".5" for "0.5", Moon2.0's exponents, give the firmware's parser the same
+ * number), zero (also -0) as "0". False for NaN and infinities. */
+static bool inproc_field_text(double x, char *text, size_t cap)
+{
+    if (!(x == x) || x > 1.7976931348623157e308 || x < -1.7976931348623157e308 || cap < 32u) {
+        return false;
+    }
+    if (x == 0.0) {
+        text[0] = '0';
+        text[1] = '\0';
+    } else if (!inproc_g15_fast(x, text)) {
+        (void)snprintf(text, cap, "%.15g", x);
+    }
+    return true;
+}
+
+/* The float32 the firmware's parser makes of field x's text. */
+static bool inproc_field(double x, float *out)
+{
+    char text[40];
+    return inproc_field_text(x, text, sizeof text) && proto_parse_float(text, out);
+}
+
+/* A reply number's text as the host reads it (Python's float(), strtod:
+ * correctly rounded). proto_format_float writes [-]digits[.digits]: with
+ * at most 15 digits the value is digits / 10^decimals, one correctly
+ * rounded division of two exact doubles, the same number; anything else
+ * goes to strtod. */
+static double inproc_text_value(const char *text)
+{
+    static const double pow10_d[16] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7,
+                                       1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15};
+    const char *c = text;
+    const bool negative = *c == '-';
+    if (negative) {
+        c++;
+    }
+    uint64_t d = 0;
+    uint8_t digits = 0, decimals = 0;
+    bool dot = false;
+    for (; *c != '\0'; c++) {
+        if (*c == '.' && !dot) {
+            dot = true;
+            continue;
+        }
+        if (*c < '0' || *c > '9' || digits >= 15u) {
+            return strtod(text, NULL);
+        }
+        d = d * 10u + (uint64_t)(*c - '0');
+        digits++;
+        if (dot) {
+            decimals++;
+        }
+    }
+    if (digits == 0u) {
+        return strtod(text, NULL);
+    }
+    const double v = (double)d / pow10_d[decimals];
+    return negative ? -v : v;
+}
+
+/* v as CTRL carries it (proto_format_float) and the host reads it back. */
+static double inproc_reply_value(float v)
+{
+    char text[PROTO_FLOAT_TEXT_MAX];
+    proto_format_float(text, v);
+    return inproc_text_value(text);
+}
+
+bool inproc_field_format(double x, char *out, uint32_t cap)
+{
+    return out != NULL && inproc_field_text(x, out, cap);
+}
+
+double inproc_reply_number(float v)
+{
+    return inproc_reply_value(v);
+}
+
+uint32_t inproc_law_fields(void)
+{
+    return law_data_fields();
+}
+
+bool inproc_parse_number(const char *text, float *out)
+{
+    return text != NULL && out != NULL && proto_parse_float(text, out);
+}
+
+bool inproc_law_step(const double *data, double *ctrl)
+{
+    if (data == NULL || ctrl == NULL) {
+        return false;
+    }
+    float f[PROTO_DATA_FIELDS];
+    memset(f, 0, sizeof f);
+    const uint32_t mask = law_data_fields() | PROTO_FIELD(PROTO_DATA_T);
+    for (uint8_t i = 0; i < PROTO_DATA_FIELDS; i++) {
+        if ((mask & PROTO_FIELD(i)) != 0u && !inproc_field(data[i], &f[i])) {
+            return false;
+        }
+    }
+    law_ctrl c;
+    app_law_step(f, &c);
+    ctrl[0] = (double)c.st;
+    ctrl[1] = (double)c.nt;
+    ctrl[2] = inproc_reply_value(c.rt);
+    for (uint8_t i = 0; i < 3u; i++) {
+        ctrl[3u + i] = inproc_reply_value(c.dir[i]);
+    }
+    return true;
 }

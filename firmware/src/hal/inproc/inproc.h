@@ -23,7 +23,7 @@
 #define INPROC_API __attribute__((visibility("default")))
 
 /* Bumped when a declaration below changes (the host checks it). */
-#define INPROC_VERSION 1
+#define INPROC_VERSION 2
 /* Bytes the host may queue before the box has run (several whole blocks). */
 #define INPROC_IN_MAX 4096u
 /* Bytes the box may send before the host reads them (a padded reply fits
@@ -76,5 +76,25 @@ INPROC_API void inproc_set_sensors(const inproc_sample *sample);
  * when not in plant mode or the box did not finish the tick (bounded). */
 INPROC_API bool inproc_tick(uint32_t t_us, const inproc_sample *sample, inproc_act *out);
 INPROC_API void inproc_get_counters(inproc_counters *out);
+
+/* The law without the protocol's text (the host's in-process flight loop,
+ * sim/flight.h): one DATA's step on its fields as the host computes them,
+ * data[PROTO_DATA_*] in double precision. Each field the law reads
+ * (inproc_law_fields()) and T is written as the host writes DATA (15
+ * significant digits) and converted by the firmware's own number parser, so
+ * the law sees the float32 values the text would have given it; then
+ * app_law_step() (the law, its acceptance, the counts and actuators of a
+ * valid DATA). ctrl gets St, Nt, Rt, Ut, Vt, Wt as the host reads them back
+ * from the CTRL the firmware would have written. False, and nothing done,
+ * when a field is not a finite number (the text path then handles it). */
+INPROC_API bool inproc_law_step(const double *data, double *ctrl);
+/* The DATA fields the law reads (PROTO_FIELD bits). */
+INPROC_API uint32_t inproc_law_fields(void);
+/* Tests: the firmware's number parser on one field's text; the text
+ * inproc_law_step gives it for x (false for NaN, infinities or cap < 32);
+ * the number the host reads back from a reply's v. */
+INPROC_API bool inproc_parse_number(const char *text, float *out);
+INPROC_API bool inproc_field_format(double x, char *out, uint32_t cap);
+INPROC_API double inproc_reply_number(float v);
 
 #endif
