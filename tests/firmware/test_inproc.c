@@ -2,11 +2,17 @@
  * entry points, inproc.h) with the guidance application over it, under
  * ASan and UBSan: the documented INIT and DATA answered as on the pipes,
  * the bounds of both queues (what does not fit is refused and counted,
- * never written past), the plant mode's clock and actuators, the claim. */
+ * never written past), the plant mode's clock and actuators, the claim;
+ * the law's call without the text (inproc_law_step): its field texts
+ * against printf's %.15g and its reply numbers against strtod, the library's
+ * own second implementations. */
+#include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include <cmocka.h>
@@ -14,6 +20,7 @@
 #include "board.h"
 #include "documented_blocks.h"
 #include "hal/inproc/inproc.h"
+#include "proto/proto.h"
 
 static uint8_t s_out[INPROC_OUT_MAX + 64];
 
@@ -118,6 +125,84 @@ static void test_a_copy_is_claimed_once(void **state)
     assert_false(inproc_claim());
 }
 
+
+/* xorshift64*: a reproducible stream of bit patterns */
+static uint64_t s_rng = 0x9E3779B97F4A7C15u;
+static uint64_t next_bits(void)
+{
+    s_rng ^= s_rng >> 12;
+    s_rng ^= s_rng << 25;
+    s_rng ^= s_rng >> 27;
+    return s_rng * 2685821657736338717u;
+}
+
+static void check_field_text(double x)
+{
+    char got[64], want[64];
+    assert_true(inproc_field_format(x, got, sizeof got));
+    if (x == 0.0) {
+        strcpy(want, "0");
+    } else {
+        (void)snprintf(want, sizeof want, "%.15g", x);
+    }
+    if (strcmp(got, want) != 0) {
+        fprintf(stderr, "x = %a: got %s, want %s\n", x, got, want);
+    }
+    assert_string_equal(got, want);
+}
+
+static void test_law_fields_are_written_as_printf_writes_them(void **state)
+{
+    (void)state;
+    static const double edges[] = {1e-5, -1e-5, 9.99999999999999e-6, 1e-4, 0.0001234567890123456,
+                                   0.5, 1.0, 9.999999999999995, 9.9999999999999947,
+                                   999999999999999.4, 999999999999999.5, 1e15, 6378137.0,
+                                   6378137.000000001, 250683.60647666268, 34.7, 0.02, -0.0,
+                                   2.5e-300, 1.7e308, 123456789012345.67};
+    for (size_t i = 0; i < sizeof edges / sizeof edges[0]; i++) {
+        check_field_text(edges[i]);
+    }
+    for (uint32_t i = 0; i < 200000u; i++) {
+        /* values of every size the fast path takes and beyond: a mantissa of
+         * random bits scaled across 10^-7 .. 10^16 */
+        const double mantissa = (double)(next_bits() >> 11) / 9007199254740992.0;
+        const int p = (int)(next_bits() % 24u) - 7;
+        double x = mantissa * pow(10.0, p);
+        if (next_bits() & 1u) {
+            x = -x;
+        }
+        check_field_text(x);
+        uint64_t bits = next_bits(); /* and raw bit patterns (any exponent) */
+        double y;
+        memcpy(&y, &bits, sizeof y);
+        if (y == y && y - y == 0.0) {
+            check_field_text(y);
+        }
+    }
+    char text[64];
+    assert_false(inproc_field_format(NAN, text, sizeof text));
+    assert_false(inproc_field_format(INFINITY, text, sizeof text));
+    assert_false(inproc_field_format(1.0, text, 8));
+}
+
+static void test_reply_numbers_are_read_as_strtod_reads_them(void **state)
+{
+    (void)state;
+    char text[PROTO_FLOAT_TEXT_MAX];
+    for (uint32_t i = 0; i < 400000u; i++) {
+        uint32_t bits = (uint32_t)next_bits();
+        float v;
+        memcpy(&v, &bits, sizeof v);
+        if (i % 2u == 0u) {
+            v = (float)((double)(int32_t)bits / 2147483648.0); /* directions: -1 .. 1 */
+        }
+        proto_format_float(text, v);
+        const double want = strtod(text, NULL);
+        const double got = inproc_reply_number(v);
+        assert_memory_equal(&got, &want, sizeof got);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -126,6 +211,8 @@ int main(void)
         cmocka_unit_test(test_the_output_queue_counts_what_the_host_did_not_read),
         cmocka_unit_test(test_plant_mode_moves_the_clock_only_on_ticks),
         cmocka_unit_test(test_a_copy_is_claimed_once),
+        cmocka_unit_test(test_law_fields_are_written_as_printf_writes_them),
+        cmocka_unit_test(test_reply_numbers_are_read_as_strtod_reads_them),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
