@@ -12,10 +12,14 @@ in-process step's time goes.
                          in this process, every record written;
      inprocess, campaign the same without per-step records
                          (RunOptions(step_records=False), as a campaign
-                         runs; summary.json is the same);
+                         runs; summary.json is the same): the simulator's
+                         compiled loop (sim/flight.c) with the firmware's
+                         law called on DATA's fields (inproc_law_step),
+                         back in Python only at the events;
      simulator alone     the simulator and the Python guidance, no link, no
                          records (bench_simulator.py's figure).
-   Target: inprocess (campaign) >= 10 x sil.
+   Target: inprocess (campaign) >= 10 x sil (the ratio of the medians of
+   the same, interleaved runs).
 2. The rigid-body launcher (missions/wikilauncher-6dof.toml, the launcher
    law in plant mode) for --rigid-seconds: DATA steps and physics steps per
    second, in process and over sil.
@@ -95,6 +99,10 @@ def rigid(spec: str, out: pathlib.Path, seconds: float, step_records: bool) -> d
             "plant_steps": b["plant_steps"], "steps": result.summary["steps"]}
 
 
+# The compiled flight loop (sim/flight.c, the law in the firmware's library)
+# runs inside FlightState.fly's cffi call (models/pointmass.py), which
+# cProfile cannot see into: its time is that function's own.
+LOOP = ("compiled loop: steps + the law, in C (FlightState.fly)", "fly")
 PARTS = (("runner loop (runner.py)", "moonloop/runner.py"),
          ("protocol: DATA writer, CTRL parser, splitter", "moonloop/protocol.py"),
          ("simulator bookkeeping (simulator.py)", "moonloop/simulator.py"),
@@ -116,7 +124,11 @@ def profile(out: pathlib.Path) -> tuple[int, dict[str, float]]:
     stats = pstats.Stats(prof).stats          # type: ignore[attr-defined]
     spent: dict[str, float] = {name: 0.0 for name, _ in PARTS}
     spent["the rest (builtins, dataclasses, records)"] = 0.0
-    for (path, _, _), (_, _, tottime, _, _) in stats.items():
+    spent[LOOP[0]] = 0.0
+    for (path, _, function), (_, _, tottime, _, _) in stats.items():
+        if function == LOOP[1] and path.endswith("moonloop/models/pointmass.py"):
+            spent[LOOP[0]] += tottime
+            continue
         for name, needle in PARTS:
             if needle in path:
                 spent[name] += tottime

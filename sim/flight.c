@@ -244,8 +244,7 @@ static int32_t pm_same_command(const pm_flight *f, const double *c)
     return clamped == f->rt;
 }
 
-/* Simulator._apply_attitude */
-static void pm_attitude(pm_flight *f, double u, double v, double w)
+void pm_flight_attitude(pm_flight *f, double u, double v, double w)
 {
     for (int32_t i = 0; i < 3; i++) {
         f->u_prev[i] = f->u[i];
@@ -254,7 +253,7 @@ static void pm_attitude(pm_flight *f, double u, double v, double w)
         f->bad_attitude += 1;
         return;
     }
-    /* within the tolerance |(u, v, w)| is near 1: simulator._unit's plain case */
+    /* within the tolerance |(u, v, w)| is near 1: a plain normalisation */
     const double n = sqrt(u * u + v * v + w * w);
     f->u[0] = u / n;
     f->u[1] = v / n;
@@ -282,7 +281,7 @@ int32_t pm_flight_fly(pm_flight *f, pm_law_fn law, int64_t n, int64_t *flown)
         if (!pm_same_command(f, c)) {
             return PM_FLY_CTRL;
         }
-        pm_attitude(f, c[3], c[4], c[5]);
+        pm_flight_attitude(f, c[3], c[4], c[5]);
         int32_t end = 0;
         if (!pm_flight_step(f, &end)) {
             return PM_FLY_STEP;

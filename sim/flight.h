@@ -93,6 +93,11 @@ PM_API int32_t pm_flight_after(pm_flight *f);
 /* Up to n steps with the law (see above); *flown gets the steps taken
  * (each with its law call), the reason is returned. */
 PM_API int32_t pm_flight_fly(pm_flight *f, pm_law_fn law, int64_t n, int64_t *flown);
+/* A CTRL's attitude (Ut, Vt, Wt): a unit vector within 1e-4 is flown,
+ * renormalised (u_prev gets the last), anything else keeps the last
+ * direction and adds to bad_attitude. The simulator's apply() and the loop
+ * both use it. */
+PM_API void pm_flight_attitude(pm_flight *f, double u, double v, double w);
 /* The DATA fields the loop gives the law (the others are 0). */
 PM_API uint32_t pm_flight_data_fields(void);
 /* DATA's fields of the state now into data[PM_DATA_FIELDS] (those of

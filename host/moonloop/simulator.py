@@ -245,17 +245,15 @@ class Simulator(MissionCommands):
 
     # ---- the API the runner uses ---------------------------------------------------
     def data(self) -> protocol.Data:
-        x, y, z, vx, vy, vz = self._x, self._y, self._z, self._vx, self._vy, self._vz
-        r = math.sqrt(x * x + y * y + z * z)
-        alt = r - self._radius
-        ax, ay, az = self._air_velocity()
-        m, mt, mf = self._masses()
-        thrust = self._reported_thrust(self._air(alt)[1])
-        return protocol.Data(
-            self._t, m, mt, mf, thrust, self._te_now(), self._gm_dyn / (r * r),
-            r, -x, -y, -z, alt, alt,
-            math.sqrt(vx * vx + vy * vy + vz * vz), vx, vy, vz,
-            math.sqrt(ax * ax + ay * ay + az * az), ax, ay, az)
+        """DATA now: its fields by the compiled loop's own code
+        (pm_flight_data), with F and Te, the step-mean thrust and flow."""
+        fl = self._flight
+        self._load()
+        fl.data(fl.c, fl.fields)
+        v = fl.unpack(fl.fields, 21)
+        v[4] = self._reported_thrust(self._air(v[11])[1])
+        v[5] = self._te_now()
+        return protocol.Data(*v)
 
     def apply(self, ctrl: protocol.Ctrl) -> None:
         """The command for the coming step."""
@@ -366,11 +364,16 @@ class Simulator(MissionCommands):
     def _apply_attitude(self, u: float, v: float, w: float) -> None:
         """A unit vector (within ATTITUDE_TOLERANCE) is flown, renormalised;
         anything else keeps the last valid direction and is counted."""
+        fl = self._flight
+        f = fl.c
+        f.u[0], f.u[1], f.u[2] = self._u
+        f.bad_attitude = 0
+        fl.attitude(f, u, v, w)            # the compiled loop's own (sim/flight.c)
         self._u_prev = self._u
-        if protocol.unit_error(u, v, w) > ATTITUDE_TOLERANCE:
+        if f.bad_attitude:
             self._counts["bad_attitude"] += 1
             return
-        self._u = _unit((u, v, w)) or self._u
+        self._u = (f.u[0], f.u[1], f.u[2])
 
     # ---- integration -----------------------------------------------------------
     def _segment(self, target: float) -> None:

@@ -74,6 +74,7 @@ int pm_flight_size(void);
 int32_t pm_flight_step(pm_flight *f, int32_t *end);
 int32_t pm_flight_after(pm_flight *f);
 int32_t pm_flight_fly(pm_flight *f, pm_law_fn law, int64_t n, int64_t *flown);
+void pm_flight_attitude(pm_flight *f, double u, double v, double w);
 uint32_t pm_flight_data_fields(void);
 void pm_flight_data(const pm_flight *f, double *data);
 """
@@ -245,6 +246,10 @@ class FlightState:
         self.flown = ffi.new("int64_t *")
         self.step = lib.pm_flight_step
         self.after = lib.pm_flight_after
+        self.attitude = lib.pm_flight_attitude
+        self.data = lib.pm_flight_data
+        self.fields = ffi.new("double[21]")
+        self.unpack = ffi.unpack
         self._fly = lib.pm_flight_fly
         self._ffi = ffi
         self.data_fields = int(lib.pm_flight_data_fields())
