@@ -207,7 +207,6 @@ class Simulator(MissionCommands):
         f.standard_top_m = atmosphere.STANDARD_TOP_M
         f.gravity, f.has_end_time = bool(self._gravity), end_time is not None
         f.n_stages = self._n_stages
-        self._stage_key: tuple[int, float] | None = None
 
     # ---- set-up --------------------------------------------------------------------
     def _place_on_pad(self) -> None:
@@ -620,8 +619,9 @@ class Simulator(MissionCommands):
         rt = self._rt
         f.rt = rt
         key = (self._active, rt)
-        if key != self._stage_key:
-            self._stage_key = key
+        fl = self._flight
+        if key != fl.stage_key:
+            fl.stage_key = key
             self._load_stage(rt)
 
     def _load_stage(self, rt: float) -> None:

@@ -174,3 +174,27 @@ def test_the_steady_step_is_the_segment_path_of_the_simulator():
 def test_the_library_checks_its_flight_struct():
     ffi, lib = pointmass.library()
     assert lib.pm_flight_size() == ffi.sizeof("pm_flight")
+
+
+def test_a_copied_simulator_flies_the_compiled_step_of_its_own():
+    """copy.deepcopy of a simulator mid-ascent: the copy's steady steps are
+    compiled too (its own pm_flight, the same numbers) and the two fly on
+    alike without disturbing each other."""
+    import copy
+    from moonloop.simulator import fly
+    mission = load_mission(DEFAULT)
+    sim = fly(mission, max_steps=600)
+    twin = copy.deepcopy(sim)
+    assert twin._flight.c != sim._flight.c
+    taken = []
+    step = twin._flight.step
+
+    def spy(f, end):
+        taken.append(step(f, end))
+        return taken[-1]
+    twin._flight.step = spy
+    for _ in range(50):
+        sim.step()
+        twin.step()
+    assert twin.state_row() == sim.state_row()
+    assert sum(taken) >= 45

@@ -253,10 +253,19 @@ class FlightState:
         self._fly = lib.pm_flight_fly
         self._ffi = ffi
         self.data_fields = int(lib.pm_flight_data_fields())
+        self.stage_key: tuple[int, float] | None = None   # what the stage's part was set for
 
     def __deepcopy__(self, memo: dict) -> "FlightState":
+        """A copy of its own: the same numbers, on the copied integrator's
+        air; the stage's part (its thrust curve) set afresh on first use."""
         import copy
-        return FlightState(copy.deepcopy(self.segment, memo))
+        twin = FlightState(copy.deepcopy(self.segment, memo))
+        atmosphere = twin.c.seg.atmosphere
+        twin.c[0] = self.c[0]
+        twin.c.seg.atmosphere = atmosphere
+        twin.c.curve = self._ffi.NULL
+        twin.stage_key = None
+        return twin
 
     def law(self, address: int) -> Any:
         """A law function at `address` (another library's, e.g. the
