@@ -15,6 +15,7 @@ INPROC_LDFLAGS := -shared -Wl,-Bsymbolic -Wl,-z,defs
 
 # The 3-DOF point mass's dynamics (sim/pointmass.c), which the simulator
 # calls (host/moonloop/models/pointmass.py): no firmware in it.
+# sim/flight.c, the simulator's steady step and flight loop, is in it too.
 SIM_LIB := $(NATIVE_DIR)/libmoonsim.so
 SIM_SRCS := $(wildcard sim/*.c)
 SIM_CFLAGS := $(WARN) -O2 -g -fPIC -fvisibility=hidden -ffp-contract=off

@@ -8,9 +8,11 @@ One step of the runner's loop: `data()` -> the black box -> `apply(ctrl)`
 RK4 step, so these happen at their exact times; apogee, orbit insertion and
 ground contact are located inside the segment by bisection on a re-integrated
 RK4 sub-step. The equations of motion and the RK4 step are compiled C
-(sim/pointmass.c through models/pointmass.py); the rest (segments, events,
-stages, commands, DATA) is here. See docs/models.md for the models and their
-validation.
+(sim/pointmass.c through models/pointmass.py), and so is a steady step (one
+with nothing inside it), DATA's fields and the attitude command
+(sim/flight.c, the same code the in-process campaign's flight loop runs:
+fly_law); the segments and events of the other steps, the stages and the
+commands are here. See docs/models.md for the models and their validation.
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ OUTCOMES = ("orbit", "landed", "crashed", "duration", "time-limit", "no-liftoff"
 
 # | |u| - 1 | beyond which a CTRL's vector is not a direction: ten times what
 # six printed decimals can be off by, far beyond float32 rounding (1e-7).
+# Applied by the compiled step (sim/flight.c, PM_ATTITUDE_TOLERANCE).
 ATTITUDE_TOLERANCE = 1e-4
 _BISECTIONS = 48                 # halves a 0.05 s segment to ~2e-16 s
 _MAX_SEGMENTS = 64               # per step: a bound, never reached in practice
