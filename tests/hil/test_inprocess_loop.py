@@ -198,3 +198,17 @@ def test_a_copied_simulator_flies_the_compiled_step_of_its_own():
         twin.step()
     assert twin.state_row() == sim.state_row()
     assert sum(taken) >= 45
+
+
+def test_only_a_law_without_inner_loop_offers_its_entry(box):
+    """The guidance law offers it; the launcher law (ticks between DATA)
+    and a box in plant mode do not: they stay on the text path."""
+    subprocess.run(["make", "-s", "--no-print-directory", "inprocess", "APP=launcher"],
+                   cwd=REPO, check=True, timeout=600)
+    assert box.law_entry() is not None
+    for link in (InProcessLink(app="launcher"), InProcessLink(plant=True)):
+        link.open()
+        try:
+            assert link.law_entry() is None
+        finally:
+            link.close()

@@ -54,6 +54,7 @@ bool inproc_tick(uint32_t t_us, const inproc_sample *sample, inproc_act *out);
 void inproc_get_counters(inproc_counters *out);
 bool inproc_law_step(const double *data, double *ctrl);
 uint32_t inproc_law_fields(void);
+uint32_t inproc_law_tick_us(void);
 bool inproc_parse_number(const char *text, float *out);
 bool inproc_field_format(double x, char *out, uint32_t cap);
 double inproc_reply_number(float v);
@@ -300,9 +301,11 @@ class InProcessLink(StreamLink):
         reads): its law called directly on DATA's fields, with the rounding
         the text would give them (inproc.h), by the simulator's compiled
         flight loop (Simulator.fly_law). None when the box is not open, runs
-        in plant mode or reads its sensors (the loop shows it none)."""
+        in plant mode, reads its sensors (the loop shows it none) or its law
+        has an inner loop (its ticks run between DATA on the text path)."""
         lib = self._lib
-        if lib is None or not self._open or self.plant or self.uses_sensors:
+        if (lib is None or not self._open or self.plant or self.uses_sensors
+                or lib.inproc_law_tick_us() != 0):
             return None
         ffi = self._ffi
         return (int(ffi.cast("uintptr_t", lib.inproc_law_step)), int(lib.inproc_law_fields()))

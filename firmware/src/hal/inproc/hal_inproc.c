@@ -16,6 +16,7 @@
 
 #include "app/app.h"
 #include "board.h"
+#include "control/law.h"
 #include "hal/hal.h"
 #include "hal/posix/outputs.h"
 #include "hal/posix/vbus.h"
@@ -555,6 +556,11 @@ double inproc_reply_number(float v)
 uint32_t inproc_law_fields(void)
 {
     return law_data_fields();
+}
+
+uint32_t inproc_law_tick_us(void)
+{
+    return law_tick_period_us();
 }
 
 bool inproc_parse_number(const char *text, float *out)

@@ -90,6 +90,10 @@ INPROC_API void inproc_get_counters(inproc_counters *out);
 INPROC_API bool inproc_law_step(const double *data, double *ctrl);
 /* The DATA fields the law reads (PROTO_FIELD bits). */
 INPROC_API uint32_t inproc_law_fields(void);
+/* The law's inner-loop period (law_tick_period_us(), 0: none): a law with
+ * an inner loop needs its ticks between DATA, which only the text path
+ * (or plant mode) runs. */
+INPROC_API uint32_t inproc_law_tick_us(void);
 /* Tests: the firmware's number parser on one field's text; the text
  * inproc_law_step gives it for x (false for NaN, infinities or cap < 32);
  * the number the host reads back from a reply's v. */
