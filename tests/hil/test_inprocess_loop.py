@@ -142,15 +142,25 @@ def test_campaign_runs_in_process_are_the_sil_runs_of_the_same_seed():
 
 def test_the_steady_step_is_the_segment_path_of_the_simulator():
     """Simulator.step's compiled steady step against its own segment path
-    (every step flown there): the same flight to rounding (the thrust
-    curve's integral is the C one in one, the Python one in the other)."""
+    (every step flown there, in Python around the compiled RK4): the same
+    operations in the same order, so the same flight to the bit (every
+    event, the maxima, the final state and the orbit)."""
     from moonloop.guidance import Guidance
     mission = load_mission(DEFAULT)
     sims = []
     for compiled in (True, False):
         sim = Simulator(mission)
-        if not compiled:
-            sim._flight.step = lambda f, end: 0     # every step by the segments
+        taken = []
+        step = sim._flight.step
+        if compiled:
+            def spy(f, end, step=step, taken=taken):
+                taken.append(step(f, end))
+                return taken[-1]
+        else:
+            def spy(f, end, taken=taken):
+                taken.append(0)
+                return 0                            # every step by the segments
+        sim._flight.step = spy
         law = Guidance(mission.init)
         for _ in range(20000):
             if sim.finished:
@@ -158,17 +168,11 @@ def test_the_steady_step_is_the_segment_path_of_the_simulator():
             data = sim.data()
             sim.apply(law.command(data, protocol.format_number(data.T)))
             sim.step()
-        sims.append(sim.summary())
-    fast, slow = sims
-    assert fast["outcome"] == slow["outcome"] == "orbit"
-    assert fast["steps"] == slow["steps"]
-    assert [e["name"] for e in fast["events"]] == [e["name"] for e in slow["events"]]
-    for e, f in zip(fast["events"], slow["events"]):
-        assert e["t"] == pytest.approx(f["t"], abs=1e-9)
-    for key in ("apogee_m", "max_altitude_m", "max_speed_m_s", "max_q_pa"):
-        assert fast[key] == pytest.approx(slow[key], rel=1e-9)
-    assert fast["orbit"]["perigee_altitude_m"] == pytest.approx(
-        slow["orbit"]["perigee_altitude_m"], rel=1e-9)
+        sims.append((sim.summary(), sim.state_row(), sum(taken)))
+    (fast, fast_row, compiled_steps), (slow, slow_row, _) = sims
+    assert fast["outcome"] == "orbit" and compiled_steps > 0.99 * fast["steps"]
+    assert fast == slow
+    assert fast_row == slow_row
 
 
 def test_the_library_checks_its_flight_struct():
