@@ -392,15 +392,15 @@ static bool inproc_g15_fast(double x, char *out)
     if (!(a >= 1e-5 && a < INPROC_G15_END)) {
         return false;
     }
-    int e2 = 0;
+    int e2 = 0; /* frexp's type */
     const double fr = frexp(a, &e2);
     const uint64_t m = (uint64_t)ldexp(fr, 53);    /* a = m 2^(e2 - 53), exactly */
-    const int shift = 53 - e2;                     /* 3 .. 69 in this range */
-    int e10 = (int)floor(log10(a));
+    const int32_t shift = 53 - (int32_t)e2;        /* 3 .. 69 in this range */
+    int32_t e10 = (int32_t)floor(log10(a));
     uint64_t n = 0;
     bool found = false;
     for (uint8_t tries = 0; tries < 3u && !found; tries++) {
-        const int k = 14 - e10;
+        const int32_t k = 14 - e10;
         if (k < 0 || k > 19) {
             return false;
         }
@@ -514,7 +514,10 @@ static double inproc_text_value(const char *text)
     uint64_t d = 0;
     uint8_t digits = 0, decimals = 0;
     bool dot = false;
-    for (; *c != '\0'; c++) {
+    for (uint8_t i = 0; *c != '\0'; c++, i++) {
+        if (i >= PROTO_FLOAT_TEXT_MAX) {
+            return strtod(text, NULL);
+        }
         if (*c == '.' && !dot) {
             dot = true;
             continue;
