@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from . import constants as C
 from . import frames, orbit, protocol
@@ -654,7 +655,7 @@ class Simulator(MissionCommands):
         mx = self._max
         mx["altitude_m"], mx["speed_m_s"], mx["q_pa"] = f.max_alt, f.max_speed, f.max_q
 
-    def fly_law(self, law, n: int) -> "LawRun":
+    def fly_law(self, law: Any, n: int) -> LawRun:
         """Up to n whole steps with a compiled law called directly on DATA's
         fields (pointmass.FlightState.fly, sim/flight.c), back here at the
         first step that needs this class: see LawRun. `law` is a pm_law_fn
