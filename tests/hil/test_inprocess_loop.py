@@ -123,15 +123,25 @@ def test_the_loop_flies_the_ascent_the_pipes_fly():
         assert loop.diag[key] == pipes.diag[key]
 
 
-def test_campaign_runs_in_process_are_the_sil_runs_of_the_same_seed():
-    """fly_run over the default link (in process, the compiled loop) and
-    over sil: the same rows, dispersions applied."""
+def test_campaign_runs_in_process_are_the_sil_runs_of_the_same_seed(monkeypatch):
+    """fly_run over the default link (in process: the compiled loop flies
+    nearly every step) and over sil: the same rows, dispersions applied."""
     mission = load_mission(DEFAULT)
+    flown = []
+    fly = Simulator.fly_law
+
+    def spy(self, law, n):
+        run = fly(self, law, n)
+        flown.append(run.flown)
+        return run
+    monkeypatch.setattr(Simulator, "fly_law", spy)
     for index in range(3):
+        flown.clear()
         rows = [fly_run(index, CampaignSpec(mission, runs=3, seed=1, link=link))
                 for link in ("inprocess", "sil")]
         for row in rows:
             assert row["error"] == "", row["traceback"]
+        assert sum(flown) >= 0.99 * rows[0]["steps"]
         here, pipes = ({k: v for k, v in r.items() if k not in WALL_COLUMNS + ("link",)}
                        for r in rows)
         assert here.keys() == pipes.keys()
