@@ -8,14 +8,17 @@ One step of the runner's loop: `data()` -> the black box -> `apply(ctrl)`
 RK4 step, so these happen at their exact times; apogee, orbit insertion and
 ground contact are located inside the segment by bisection on a re-integrated
 RK4 sub-step. The equations of motion and the RK4 step are compiled C
-(sim/pointmass.c through models/pointmass.py); the rest (segments, events,
-stages, commands, DATA) is here. See docs/models.md for the models and their
-validation.
+(sim/pointmass.c through models/pointmass.py), and so is a steady step (one
+with nothing inside it), DATA's fields and the attitude command
+(sim/flight.c, the same code the in-process campaign's flight loop runs:
+fly_law); the segments and events of the other steps, the stages and the
+commands are here. See docs/models.md for the models and their validation.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from . import constants as C
 from . import frames, orbit, protocol
@@ -29,6 +32,7 @@ OUTCOMES = ("orbit", "landed", "crashed", "duration", "time-limit", "no-liftoff"
 
 # | |u| - 1 | beyond which a CTRL's vector is not a direction: ten times what
 # six printed decimals can be off by, far beyond float32 rounding (1e-7).
+# Applied by the compiled step (sim/flight.c, PM_ATTITUDE_TOLERANCE).
 ATTITUDE_TOLERANCE = 1e-4
 _BISECTIONS = 48                 # halves a 0.05 s segment to ~2e-16 s
 _MAX_SEGMENTS = 64               # per step: a bound, never reached in practice
@@ -52,6 +56,22 @@ class Jettison:
     t: float
     position_m: tuple[float, float, float]
     velocity_m_s: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class LawRun:
+    """What Simulator.fly_law did: `reason` (models/pointmass.FLY_*), the
+    steps whose DATA the law answered (`flown`), of them those whose vector
+    was not unit within float32 rounding, the last CTRL's numbers (St, Nt,
+    Rt, Ut, Vt, Wt) and the T of its DATA. FLY_CTRL: that CTRL changes St,
+    Nt or Rt and is not applied yet (the caller applies it, then steps);
+    FLY_STEP: it is applied, the step is not taken (the caller steps);
+    FLY_LAW: the law refused the last DATA (not counted in flown)."""
+    reason: int
+    flown: int
+    not_unit: int
+    ctrl: tuple[float, float, float, float, float, float] | None
+    t: float
 
 
 class MissionCommands:
@@ -182,6 +202,15 @@ class Simulator(MissionCommands):
         self._max = {"altitude_m": self._alt(), "speed_m_s": self._speed(), "q_pa": 0.0}
         self._first_apogee: Event | None = None
         self.jettisoned: list[Jettison] = []      # each separated stage, as it left
+        # The steady step and the flight loop, compiled (sim/flight.c): every
+        # step that has no event inside it is flown there, whatever the link.
+        self._flight = pointmass.FlightState(self._integrator)
+        f = self._flight.c
+        f.dt, f.gm, f.limit = self._dt, self._gm, self._limit
+        f.floor_r = self._radius + mission.orbit_min_perigee_m
+        f.standard_top_m = atmosphere.STANDARD_TOP_M
+        f.gravity, f.has_end_time = bool(self._gravity), end_time is not None
+        f.n_stages = self._n_stages
 
     # ---- set-up --------------------------------------------------------------------
     def _place_on_pad(self) -> None:
@@ -219,17 +248,15 @@ class Simulator(MissionCommands):
 
     # ---- the API the runner uses ---------------------------------------------------
     def data(self) -> protocol.Data:
-        x, y, z, vx, vy, vz = self._x, self._y, self._z, self._vx, self._vy, self._vz
-        r = math.sqrt(x * x + y * y + z * z)
-        alt = r - self._radius
-        ax, ay, az = self._air_velocity()
-        m, mt, mf = self._masses()
-        thrust = self._reported_thrust(self._air(alt)[1])
-        return protocol.Data(
-            self._t, m, mt, mf, thrust, self._te_now(), self._gm_dyn / (r * r),
-            r, -x, -y, -z, alt, alt,
-            math.sqrt(vx * vx + vy * vy + vz * vz), vx, vy, vz,
-            math.sqrt(ax * ax + ay * ay + az * az), ax, ay, az)
+        """DATA now: its fields by the compiled loop's own code
+        (pm_flight_data), with F and Te, the step-mean thrust and flow."""
+        fl = self._flight
+        self._load()
+        fl.data(fl.c, fl.fields)
+        v = fl.unpack(fl.fields, 21)
+        v[4] = self._reported_thrust(self._air(v[11])[1])
+        v[5] = self._te_now()
+        return protocol.Data(*v)
 
     def apply(self, ctrl: protocol.Ctrl) -> None:
         """The command for the coming step."""
@@ -239,8 +266,17 @@ class Simulator(MissionCommands):
         self._apply_attitude(ctrl.Ut, ctrl.Vt, ctrl.Wt)
 
     def step(self) -> None:
-        """Advance by TimeStep (or less, to the instant of ground contact)."""
+        """Advance by TimeStep (or less, to the instant of ground contact):
+        the compiled steady step (sim/flight.c) when nothing happens inside
+        the step, else the segments and events below."""
         if self._finished:
+            return
+        fl = self._flight
+        self._load()
+        if fl.step(fl.c, fl.end):
+            self._store()
+            if fl.end[0]:
+                self._check_end()
             return
         target = (self._step_index + 1) * self._dt
         for _ in range(_MAX_SEGMENTS):
@@ -331,11 +367,16 @@ class Simulator(MissionCommands):
     def _apply_attitude(self, u: float, v: float, w: float) -> None:
         """A unit vector (within ATTITUDE_TOLERANCE) is flown, renormalised;
         anything else keeps the last valid direction and is counted."""
+        fl = self._flight
+        f = fl.c
+        f.u[0], f.u[1], f.u[2] = self._u
+        f.bad_attitude = 0
+        fl.attitude(f, u, v, w)            # the compiled loop's own (sim/flight.c)
         self._u_prev = self._u
-        if protocol.unit_error(u, v, w) > ATTITUDE_TOLERANCE:
+        if f.bad_attitude:
             self._counts["bad_attitude"] += 1
             return
-        self._u = _unit((u, v, w)) or self._u
+        self._u = (f.u[0], f.u[1], f.u[2])
 
     # ---- integration -----------------------------------------------------------
     def _segment(self, target: float) -> None:
@@ -549,19 +590,93 @@ class Simulator(MissionCommands):
 
     # ---- after each step ------------------------------------------------------------
     def _after_step(self) -> None:
-        alt, speed = self._alt(), self._speed()
+        """The run's maxima (max q below the standard atmosphere's top, far
+        above it), by the compiled step's own code, then the end check."""
+        fl = self._flight
+        self._load()
+        fl.after(fl.c)
+        f = fl.c
         mx = self._max
-        if alt > mx["altitude_m"]:
-            mx["altitude_m"] = alt
-        if speed > mx["speed_m_s"]:
-            mx["speed_m_s"] = speed
-        if alt < atmosphere.STANDARD_TOP_M:          # max q is far below this
-            rho, _ = self._air(alt)
-            ax, ay, az = self._air_velocity()
-            q = 0.5 * rho * (ax * ax + ay * ay + az * az)
-            if q > mx["q_pa"]:
-                mx["q_pa"] = q
+        mx["altitude_m"], mx["speed_m_s"], mx["q_pa"] = f.max_alt, f.max_speed, f.max_q
         self._check_end()
+
+    # ---- the compiled step's state (sim/flight.h) --------------------------------------
+    def _load(self) -> None:
+        """This simulator's state into its pm_flight (lossless: doubles)."""
+        f = self._flight.c
+        s = f.s
+        s[0], s[1], s[2], s[3], s[4], s[5] = (self._x, self._y, self._z,
+                                              self._vx, self._vy, self._vz)
+        f.t, f.step_index, f.prop = self._t, self._step_index, self._prop
+        mx = self._max
+        f.max_alt, f.max_speed, f.max_q = mx["altitude_m"], mx["speed_m_s"], mx["q_pa"]
+        f.on_pad, f.finished, f.inserted, f.aborted = (self._on_pad, self._finished,
+                                                       self._inserted, self._aborted)
+        f.active, f.stage_state = self._active, pointmass.STAGE_STATES[self._stage_state]
+        f.t_ign, f.sep_due = self._ignition_t, self._sep_due
+        st = self._st
+        f.has_st = st is not None
+        f.st = st if st is not None else 0.0
+        u, p = self._u, self._u_prev
+        f.u[0], f.u[1], f.u[2] = u
+        f.u_prev[0], f.u_prev[1], f.u_prev[2] = p
+        rt = self._rt
+        f.rt = rt
+        key = (self._active, rt)
+        fl = self._flight
+        if key != fl.stage_key:
+            fl.stage_key = key
+            self._load_stage(rt)
+
+    def _load_stage(self, rt: float) -> None:
+        """What stays the same while the stage and the throttle do."""
+        f, veh, active = self._flight.c, self._veh, self._active
+        f.cda = veh.drag_area(active)
+        upper = veh.upper_mass(active)
+        if active < self._n_stages:
+            stage = veh.stages[active]
+            f.mass_base, f.mt, f.mf = upper + stage.dry_kg, upper + stage.wet_kg, upper + stage.dry_kg
+            f.full_flow, f.full_thrust = stage.mass_flow, stage.thrust_n
+            f.kp, f.loss = stage.pressure_terms(rt)
+            curve = stage.curve
+            f.curve = (self._integrator._null if curve.is_constant
+                       else self._integrator._curve(curve).c)
+        else:
+            f.mass_base = f.mt = f.mf = upper
+            f.full_flow = f.full_thrust = f.kp = f.loss = 0.0
+            f.curve = self._integrator._null
+
+    def _store(self) -> None:
+        """What a compiled step changes, back from pm_flight."""
+        f = self._flight.c
+        s = f.s
+        self._x, self._y, self._z, self._vx, self._vy, self._vz = s[0], s[1], s[2], s[3], s[4], s[5]
+        self._t, self._step_index, self._prop = f.t, f.step_index, f.prop
+        mx = self._max
+        mx["altitude_m"], mx["speed_m_s"], mx["q_pa"] = f.max_alt, f.max_speed, f.max_q
+
+    def fly_law(self, law: Any, n: int) -> LawRun:
+        """Up to n whole steps with a compiled law called directly on DATA's
+        fields (pointmass.FlightState.fly, sim/flight.c), back here at the
+        first step that needs this class: see LawRun. `law` is a pm_law_fn
+        (FlightState.law of the in-process firmware's inproc_law_step)."""
+        fl = self._flight
+        if self._finished:
+            return LawRun(pointmass.FLY_FINISHED, 0, 0, None, self._t)
+        self._load()
+        f = fl.c
+        f.bad_attitude = f.not_unit = 0
+        reason, flown = fl.fly(law, n)
+        self._store()
+        u, p = f.u, f.u_prev
+        self._u, self._u_prev = (u[0], u[1], u[2]), (p[0], p[1], p[2])
+        if f.bad_attitude:
+            self._counts["bad_attitude"] += int(f.bad_attitude)
+        c = f.ctrl
+        ctrl = (c[0], c[1], c[2], c[3], c[4], c[5]) if flown else None
+        if reason == pointmass.FLY_END:
+            self._check_end()
+        return LawRun(reason, flown, int(f.not_unit), ctrl, f.law_t)
 
     def _in_orbit(self) -> bool:
         if not self._gravity:
