@@ -36,18 +36,16 @@ import numpy as np
 from .. import constants as C
 from .. import frames, guidance, orbit, protocol
 from ..mission import Mission
-from ..models import atmosphere, gravity, vehicle
+from ..models import atmosphere, pointmass, vehicle
 from ..signals import ActuatorReadback, SensorSample
 from ..simulator import Event, MissionCommands
-from . import integrate, quaternion, state, vec
+from . import quaternion, rigidbody, state, vec
 from .config import RigidSettings, default_settings
-from .dynamics import derivative
 from .effectors import aero, engine, nozzles
 from .effectors.servo import Servo
 from .massprops import MassProperties, Solid, axial_solid, mass_properties
 from .sensors.itg3200 import Itg3200
 from .sensors.lis331hh import Lis331hh
-from .world import Truth, World
 
 _MAX_SEGMENTS = 4           # per physics step: burnout, lift-off, the rest
 _EPS_T = 1e-9
@@ -189,7 +187,8 @@ class RigidLauncher(MissionCommands):
         self._orient = frames.planet_orientation(mission.frame, self._init.launch)
         self._axis = np.asarray(self._orient.axis, float)
         self._w_earth = self._orient.rotation_rate
-        self._air = self._air_table(mission).lookup
+        air_table = self._air_table(mission)
+        self._air = air_table.lookup
         self._program = guidance.PitchProgram.from_init(self._init)
         # Stages and command.
         self._n_stages = len(self._veh.stages)
@@ -210,9 +209,16 @@ class RigidLauncher(MissionCommands):
         self._openings = np.zeros(nozzles.N_NOZZLES)          # the valves now
         self._step_openings = np.zeros(nozzles.N_NOZZLES)     # their mean over the physics step
         self._any_open = False                                # any of them above 0
-        self._kept: tuple | None = None                       # _evaluate's valve-free part, kept
         self._open_time = np.zeros(nozzles.N_NOZZLES)
         self._gas_kg = 0.0
+        # The equations of motion, compiled (sim/rigidbody.c): the planet and
+        # the air once, the stack at each separation, the command per step.
+        self._body = rigidbody.Body(self._n_stages)
+        self._body.set_planet(self._gm_dyn, self._radius, self._w_earth, self._axis,
+                              C.EARTH_J2 if mission.j2 and mission.gravity else 0.0,
+                              pointmass.Atmosphere(air_table))
+        self._curves = [pointmass.Curve(s.curve) for s in self._veh.stages]
+        self._stack_to_body()
         self._gyro = Itg3200(settings.gyro, self._rng)
         self._accel = Lis331hh(settings.accel, self._rng)
         # The truth.
@@ -537,7 +543,7 @@ class RigidLauncher(MissionCommands):
             t1 = t_stop
         else:
             y0 = self._y
-            y1 = integrate.rk4_step(self._derivative, t0, y0, t1 - t0)
+            y1 = self._rk4(t0, y0, t1 - t0)
             if self._flight_events(t0, y0, t1, y1):
                 return
             self._y = y1
@@ -563,7 +569,7 @@ class RigidLauncher(MissionCommands):
                 t_lo = t0 + (t1 - t0) * (-m0) / (m1 - m0)
         t_stop = t1 if t_lo is None else t_lo
         if t_stop > t0:
-            y1 = integrate.rk4_step(self._derivative, t0, self._y, t_stop - t0)
+            y1 = self._rk4(t0, self._y, t_stop - t0)
             self._y = self._pad_state(t_stop, y1[state.PROPELLANT:])
         if t_lo is not None:
             self._on_pad = False
@@ -587,63 +593,39 @@ class RigidLauncher(MissionCommands):
         out = self._engine_output(t, self._pressure())
         return out.thrust_n - self._masses()[0] * self._gm_dyn / r2
 
-    # ---- forces and the state derivative -------------------------------------------------
-    def _derivative(self, t: float, y: np.ndarray) -> np.ndarray:
-        ev = self._evaluate(t, y)
-        rate = np.zeros(self._n_stages)
-        if self._active < self._n_stages:
-            rate[self._active] = -ev.flow
-        return derivative(y, ev.gravity, ev.force, ev.torque, ev.props.mass, ev.props.inertia, rate,
-                          ev.rotation)
-
-    def _evaluate(self, t: float, y: np.ndarray, keep: bool = False) -> "_Evaluation":
-        """Every effector's force and torque at (t, y). With `keep`, what does
-        not depend on the valves (mass properties, gravity, air, engine,
-        aerodynamics) is kept for the next call at the same t, y and command
-        state: sense() evaluates the state that the next step's first RK4
-        stage evaluates again, with new valve openings only. The sum is
-        formed in the same order either way, so the numbers are the same."""
-        key = (t, y.tobytes(), self._active, self._rt, self._stage_state, self._aborted,
-               self._ignition_t)
-        kept = self._kept
-        if kept is not None and kept[0] == key:
-            props, g, rotation, truth, world, flow, engine_ft, aero_ft = kept[1]
+    # ---- forces and the state derivative (compiled: sim/rigidbody.c) ---------------------
+    def _stack_to_body(self) -> None:
+        """The stack now (after a separation) into the compiled body: mass
+        properties linear in the active grain, engine, aerodynamics, nozzles."""
+        body, lin, active = self._body, self._linear, self._active
+        body.set_stack(lin.mass, lin.first, lin.about_origin, lin.grain_first,
+                       lin.grain_about_origin, active)
+        if active < self._n_stages:
+            body.set_engine(self._veh.stages[active], self._curves[active],
+                            self._stage_bases[active],
+                            engine.thrust_direction(self._tilts[active]))
         else:
-            r, v = y[state.R], y[state.V]
-            rotation = quaternion.to_matrix(y[state.Q])
-            grain = (float(y[state.PROPELLANT + self._active]) if self._active < self._n_stages
-                     else 0.0)
-            props = self._linear.at(max(grain, 0.0))
-            rn = float(vec.norm(r))
-            g = -self._gm_dyn / rn ** 3 * r
-            if self.mission.j2 and self.mission.gravity:
-                g = g + np.array(gravity.j2(*r, tuple(self._axis), self._gm, self._radius))
-            rho, p = self._air(rn - self._radius)
-            world = World(rho, p, self._air_velocity(r, v), g)
-            truth = Truth(r, v, rotation, y[state.W], props)
-            flow = 0.0
-            engine_ft = aero_ft = None
-            if self._burning() and grain > 0.0:
-                out = self._engine_output(t, p)
-                flow = out.flow_kg_s
-                cmd = engine.EngineCommand(out.thrust_n, self._stage_bases[self._active],
-                                           self._tilts[self._active])
-                engine_ft = engine.force_torque(truth, world, cmd)
-            if rho > 0.0:
-                aero_ft = aero.force_torque(truth, world, self._aero_now)
-            if keep:
-                self._kept = (key, (props, g, rotation, truth, world, flow, engine_ft, aero_ft))
-        force, torque = np.zeros(3), np.zeros(3)
-        if engine_ft is not None:
-            force, torque = force + engine_ft[0], torque + engine_ft[1]
+            body.set_engine(None)
+        a = self._aero_now
+        body.set_aero(a.cd, a.reference_area_m2, a.cn_alpha_per_rad, a.cp_station_m, a.cmq,
+                      a.reference_length_m)
         n = self.settings.nozzles
-        if n is not None and self._active < n.stage and self._any_open:
-            cmd = nozzles.NozzleCommand(tuple(self._step_openings), self._feed_pa())
-            f, tau = nozzles.force_torque(truth, world, cmd, n.geometry, n.gas)
-            force, torque = force + f, torque + tau
-        if aero_ft is not None:
-            force, torque = force + aero_ft[0], torque + aero_ft[1]
-        return _Evaluation(props, g, force, torque, flow, rotation)
+        body.set_nozzles(n.geometry if n else None, n.gas if n else None, self._feed_pa())
+
+    def _command_to_body(self) -> None:
+        """The engine's state and the valves' mean openings over the step:
+        the effectors the derivative sums (engine while burning and the
+        grain lasts; nozzles on the stages below theirs while a valve is
+        open; aerodynamics in air)."""
+        n = self.settings.nozzles
+        self._body.command(self._burning(), self._rt, self._ignition_t,
+                           n is not None and self._active < n.stage and self._any_open,
+                           self._step_openings)
+
+    def _rk4(self, t0: float, y: np.ndarray, h: float) -> np.ndarray:
+        """One RK4 step of the whole state (sim/rigidbody.c)."""
+        self._command_to_body()
+        return self._body.rk4(t0, y, h)
 
     def _aero_spec(self) -> aero.AeroSpec:
         cda = self._veh.drag_area(self._active)
@@ -671,8 +653,8 @@ class RigidLauncher(MissionCommands):
             centripetal = self._w_earth * vec.cross(self._axis, y[state.V])
             g = -self._gm_dyn / float(vec.norm(r)) ** 3 * r
             return self._rotation().T @ (centripetal - g)
-        ev = self._evaluate(self._t, y, keep=True)
-        return ev.force / ev.props.mass
+        self._command_to_body()
+        return np.array(self._body.specific_force(self._t, y))
 
     # ---- engine and stages ---------------------------------------------------------------
     def _engine_output(self, t: float, pressure: float) -> engine.EngineOutput:
@@ -725,6 +707,7 @@ class RigidLauncher(MissionCommands):
         self._stage_state = "ready" if self._active < self._n_stages else "spent"
         self._linear = linear_mass_properties(self.settings, self._veh, self._active)
         self._aero_now = self._aero_spec()
+        self._stack_to_body()
 
     def _propellant(self) -> float:
         if self._active >= self._n_stages:
@@ -840,16 +823,6 @@ class RigidLauncher(MissionCommands):
         fixed = self._orient.fixed_to_frame_at(self._t).T @ self._y[state.R]
         return (math.degrees(math.atan2(fixed[2], math.hypot(fixed[0], fixed[1]))),
                 math.degrees(math.atan2(fixed[1], fixed[0])))
-
-
-@dataclass(frozen=True)
-class _Evaluation:
-    props: MassProperties
-    gravity: np.ndarray
-    force: np.ndarray          # every effector, body axes
-    torque: np.ndarray         # about the centre of mass, body axes
-    flow: float                # propellant flow of the active stage
-    rotation: np.ndarray       # body -> simulator at this state
 
 
 def _radial_speed(y: np.ndarray) -> float:
