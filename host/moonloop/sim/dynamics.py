@@ -1,5 +1,12 @@
 """Rigid-body dynamics: the state derivative from the forces and torques.
 
+What flies is compiled: sim/rigidbody.c (rigidbody.py) sums the effectors
+and integrates the equations below for the rigid launcher and for the
+analytic free body (`free_body`). `derivative` here is the same equations in
+numpy, off every per-step path: the satellite's cross-check
+(satellite.derivative_reference) and the second implementation the compiled
+one is tested against (tests/host/test_sim_dynamics.py).
+
 Translation (simulator frame): dv/dt = g(r) + R F_body / m, with F_body the
 sum of the effectors' forces (everything but gravity).
 
@@ -17,11 +24,11 @@ leaving them out is the pessimistic side for attitude control.
 """
 from __future__ import annotations
 
-from typing import Callable
+import math
 
 import numpy as np
 
-from . import quaternion, state, vec
+from . import quaternion, rigidbody, state, vec
 
 
 def translational(gravity: np.ndarray, force_body: np.ndarray, rotation: np.ndarray,
@@ -79,17 +86,51 @@ def derivative(y: np.ndarray, gravity: np.ndarray, force_body: np.ndarray,
     return dy
 
 
-def free_body(inertia: np.ndarray, torque_body: np.ndarray | None = None,
-              mass: float = 1.0) -> Callable[[float, np.ndarray], np.ndarray]:
-    """The derivative of a body in free space with constant inertia and an
-    optional constant body torque (the analytic tests)."""
-    torque = np.zeros(3) if torque_body is None else np.asarray(torque_body, float)
-    zero = np.zeros(3)
+class FreeBody:
+    """A body in free space with constant inertia and an optional constant
+    body torque (the analytic tests), on the compiled rigid body: call it
+    for dy/dt; integrate.rk4_step and propagate use its `rk4` and
+    `propagate` (sim/rigidbody.c), as the launcher does."""
 
-    def f(t: float, y: np.ndarray) -> np.ndarray:
-        return derivative(y, zero, zero, torque, mass, inertia,
-                          np.zeros(len(y) - state.PROPELLANT))
-    return f
+    def __init__(self, inertia: np.ndarray, torque_body: np.ndarray | None = None,
+                 mass: float = 1.0) -> None:
+        inertia = np.asarray(inertia, float)
+        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+            raise ValueError(f"inertia must be a finite 3x3 tensor, got shape {inertia.shape}")
+        if not (math.isfinite(mass) and mass > 0.0):
+            raise ValueError(f"mass must be > 0, not {mass}")
+        self.inertia = inertia
+        self.torque = np.zeros(3) if torque_body is None else np.asarray(torque_body, float)
+        self.mass = float(mass)
+        self._bodies: dict[int, rigidbody.Body] = {}
+
+    def _body(self, y: np.ndarray) -> rigidbody.Body:
+        n_prop = len(y) - state.PROPELLANT
+        body = self._bodies.get(n_prop)
+        if body is None:
+            # Centre of mass at the origin: the tensor about it is the inertia.
+            body = rigidbody.Body(n_prop)
+            body.set_planet(0.0, 1.0, 0.0, (0.0, 0.0, 1.0))
+            body.set_stack(self.mass, np.zeros(3), self.inertia, np.zeros(3), np.zeros((3, 3)), -1)
+            body.set_torque(self.torque)
+            self._bodies[n_prop] = body
+        return body
+
+    def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
+        return self._body(y).derivative(t, np.asarray(y, float))
+
+    def rk4(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
+        return self._body(y).rk4(t, np.asarray(y, float), h)
+
+    def propagate(self, t0: float, y: np.ndarray, h: float, steps: int) -> np.ndarray:
+        return self._body(y).propagate(t0, np.asarray(y, float), h, steps)
+
+
+def free_body(inertia: np.ndarray, torque_body: np.ndarray | None = None,
+              mass: float = 1.0) -> FreeBody:
+    """The derivative of a body in free space with constant inertia and an
+    optional constant body torque (the analytic tests): compiled."""
+    return FreeBody(inertia, torque_body, mass)
 
 
 def angular_momentum_inertial(y: np.ndarray, inertia: np.ndarray) -> np.ndarray:

@@ -1,6 +1,10 @@
 """One fixed-step RK4 over the whole state array, the quaternion
 renormalised after each step (RK4 keeps |q| = 1 only to its truncation
-error; renormalising stops the drift from accumulating)."""
+error; renormalising stops the drift from accumulating).
+
+A derivative with its own `rk4` (and `propagate`) step is compiled
+(dynamics.FreeBody: sim/rigidbody.c, the same step written in C) and is
+stepped by it; any other callable (the satellite's) by the loop here."""
 from __future__ import annotations
 
 from typing import Callable
@@ -14,6 +18,9 @@ Derivative = Callable[[float, np.ndarray], np.ndarray]
 
 def rk4_step(f: Derivative, t: float, y: np.ndarray, h: float) -> np.ndarray:
     """y(t + h) by the classical fourth-order Runge-Kutta step."""
+    compiled = getattr(f, "rk4", None)
+    if compiled is not None:
+        return compiled(t, y, h)
     k1 = f(t, y)
     k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
     k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
@@ -23,6 +30,9 @@ def rk4_step(f: Derivative, t: float, y: np.ndarray, h: float) -> np.ndarray:
 
 def propagate(f: Derivative, t0: float, y0: np.ndarray, h: float, steps: int) -> np.ndarray:
     """`steps` RK4 steps of h from (t0, y0); the final state."""
+    compiled = getattr(f, "propagate", None)
+    if compiled is not None:
+        return compiled(t0, y0, h, steps)
     y = y0
     for i in range(steps):
         y = rk4_step(f, t0 + i * h, y, h)

@@ -247,6 +247,10 @@ class Body:
         raise TypeError("a compiled rigid body is not copied: build another")
 
 
+def _split(ft: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    return np.array(ft[0:3]), np.array(ft[3:6])
+
+
 def engine_force_torque(thrust_n: float, direction, exit_station: float,
                         centre_of_mass) -> tuple[np.ndarray, np.ndarray]:
     """The engine's force and torque about the centre of mass (C)."""
@@ -254,7 +258,7 @@ def engine_force_torque(thrust_n: float, direction, exit_station: float,
     ft = ffi.new("double[6]")
     lib.rb_engine_ft(thrust_n, [float(v) for v in direction], exit_station,
                      [float(v) for v in centre_of_mass], ft)
-    return np.array(ft[0:3]), np.array(ft[3:6])
+    return _split(ffi.unpack(ft, 6))
 
 
 def aero_force_torque(cd: float, area: float, cn_alpha: float, cp_station: float, cmq: float,
@@ -268,7 +272,7 @@ def aero_force_torque(cd: float, area: float, cn_alpha: float, cp_station: float
     ft = ffi.new("double[6]")
     lib.rb_aero_ft(b, density, [float(v) for v in air_body], [float(v) for v in w],
                    [float(v) for v in centre_of_mass], ft)
-    return np.array(ft[0:3]), np.array(ft[3:6])
+    return _split(ffi.unpack(ft, 6))
 
 
 def nozzles_force_torque(openings, feed_pa: float, pressure: float, geometry: NozzleGeometry,
@@ -281,4 +285,4 @@ def nozzles_force_torque(openings, feed_pa: float, pressure: float, geometry: No
         body._c.openings[k] = float(openings[k])
     ft = ffi.new("double[6]")
     lib.rb_nozzles_ft(body._c, pressure, [float(v) for v in centre_of_mass], ft)
-    return np.array(ft[0:3]), np.array(ft[3:6])
+    return _split(ffi.unpack(ft, 6))

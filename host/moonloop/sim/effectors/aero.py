@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..world import Truth, World
-from .. import vec
+from .. import rigidbody, vec
 
 _MIN_SPEED = 1e-3                 # m/s: below this, no flow direction
 
@@ -40,18 +40,10 @@ def angle_of_attack(air_velocity_body: np.ndarray) -> float:
 
 
 def force_torque(truth: Truth, world: World, spec: AeroSpec) -> tuple[np.ndarray, np.ndarray]:
-    """Drag, normal force and pitch damping (body axes, about the centre of mass)."""
-    v = world.air_velocity_body(truth)
-    speed = float(vec.norm(v))
-    if world.density <= 0.0 or speed < _MIN_SPEED or spec.reference_area_m2 <= 0.0:
-        return np.zeros(3), np.zeros(3)
-    qa = 0.5 * world.density * speed * speed * spec.reference_area_m2
-    u = v / speed
-    drag = -qa * spec.cd * u
-    lateral = np.array([u[0], u[1], 0.0])              # sin(alpha) along the lateral flow
-    normal = -qa * spec.cn_alpha_per_rad * lateral
-    arm = np.array([0.0, 0.0, spec.cp_station_m]) - truth.props.centre_of_mass
-    w_lat = np.array([truth.w[0], truth.w[1], 0.0])
-    d = spec.reference_length_m
-    damping = qa * d * spec.cmq * d / (2.0 * speed) * w_lat
-    return drag + normal, vec.cross(arm, normal) + damping
+    """Drag, normal force and pitch damping (body axes, about the centre of
+    mass): the compiled rigid body's own (sim/rigidbody.c, rb_aero_ft;
+    nothing below 1 mm/s of air, the module's _MIN_SPEED)."""
+    return rigidbody.aero_force_torque(
+        spec.cd, spec.reference_area_m2, spec.cn_alpha_per_rad, spec.cp_station_m, spec.cmq,
+        spec.reference_length_m, world.density, world.air_velocity_body(truth), truth.w,
+        truth.props.centre_of_mass)

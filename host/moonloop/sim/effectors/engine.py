@@ -15,8 +15,8 @@ from functools import lru_cache
 import numpy as np
 
 from ...models.vehicle import StageSpec
-from ..world import Truth, World, force_at
-from .. import vec
+from ..world import Truth, World
+from .. import rigidbody, vec
 
 
 @dataclass(frozen=True)
@@ -53,8 +53,8 @@ class EngineCommand:
 
 
 def force_torque(truth: Truth, world: World, command: EngineCommand) -> tuple[np.ndarray, np.ndarray]:
-    """The engine's force and torque about the centre of mass (body axes)."""
-    if not command.thrust_n > 0.0:
-        return np.zeros(3), np.zeros(3)
-    force = command.thrust_n * thrust_direction(command.misalignment_rad)
-    return force_at(force, np.array([0.0, 0.0, command.exit_station_m]), truth)
+    """The engine's force and torque about the centre of mass (body axes):
+    the compiled rigid body's own (sim/rigidbody.c, rb_engine_ft)."""
+    return rigidbody.engine_force_torque(command.thrust_n,
+                                         thrust_direction(command.misalignment_rad),
+                                         command.exit_station_m, truth.props.centre_of_mass)

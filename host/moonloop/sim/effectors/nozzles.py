@@ -100,19 +100,12 @@ class NozzleCommand:
 
 def force_torque(truth: Truth, world: World, command: NozzleCommand, geometry: NozzleGeometry,
                  gas: NozzleGas) -> tuple[np.ndarray, np.ndarray]:
-    """The four nozzles' force and torque about the current centre of mass."""
-    full = gas.thrust(command.feed_pa, world.pressure)
-    force, torque = np.zeros(3), np.zeros(3)
-    if not full > 0.0:
-        return force, torque
-    lever = geometry.positions() - truth.props.centre_of_mass
-    for k, (d, arm) in enumerate(zip(geometry.directions(), lever)):
-        opening = command.openings[k]
-        if opening > 0.0:
-            f = opening * full * d
-            force += f
-            torque += vec.cross(arm, f)
-    return force, torque
+    """The four nozzles' force and torque about the current centre of mass:
+    the compiled rigid body's own (sim/rigidbody.c, rb_nozzles_ft): each
+    open valve's opening x gas.thrust(feed, ambient) along its direction."""
+    from .. import rigidbody       # it imports this module's geometry types
+    return rigidbody.nozzles_force_torque(command.openings, command.feed_pa, world.pressure,
+                                          geometry, gas, truth.props.centre_of_mass)
 
 
 def valve_torques(geometry: NozzleGeometry, centre_of_mass: np.ndarray,
