@@ -320,3 +320,35 @@ void rb_propagate(const rb_body *b, double t0, const double *y, double h, int32_
         rb_rk4(b, t0 + (double)i * h, out, h, out);
     }
 }
+
+void rb_held(const rb_body *b, double t, const double r0[3], const double q0[4], double out[13])
+{
+    /* The turn by w_earth t about the spin axis, as a quaternion and a matrix. */
+    const double half = 0.5 * b->w_earth * t;
+    const double s = sin(half);
+    const double turn[4] = {cos(half), s * b->axis[0], s * b->axis[1], s * b->axis[2]};
+    double m[9];
+    rb_rotation(turn, m);
+    double *r = out, *v = out + 3, *q = out + 6, *w = out + 10;
+    for (int32_t i = 0; i < 3; i++) {
+        r[i] = m[3 * i] * r0[0] + m[3 * i + 1] * r0[1] + m[3 * i + 2] * r0[2];
+    }
+    double spin[3];
+    rb_cross(b->axis, r, spin);
+    for (int32_t i = 0; i < 3; i++) {
+        v[i] = b->w_earth * spin[i];
+    }
+    /* q = turn q0 (the Hamilton product), then w = R(q)^T (w_earth axis). */
+    const double aw = turn[0], ax = turn[1], ay = turn[2], az = turn[3];
+    const double bw = q0[0], bx = q0[1], by = q0[2], bz = q0[3];
+    q[0] = aw * bw - ax * bx - ay * by - az * bz;
+    q[1] = aw * bx + ax * bw + ay * bz - az * by;
+    q[2] = aw * by - ax * bz + ay * bw + az * bx;
+    q[3] = aw * bz + ax * by - ay * bx + az * bw;
+    rb_rotation(q, m);
+    const double e[3] = {b->w_earth * b->axis[0], b->w_earth * b->axis[1],
+                         b->w_earth * b->axis[2]};
+    for (int32_t i = 0; i < 3; i++) {
+        w[i] = m[i] * e[0] + m[3 + i] * e[1] + m[6 + i] * e[2];
+    }
+}

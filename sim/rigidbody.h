@@ -88,6 +88,12 @@ RB_API void rb_rk4(const rb_body *b, double t0, const double *y, double h, doubl
 RB_API void rb_propagate(const rb_body *b, double t0, const double *y, double h, int32_t steps,
                          double *out);
 
+/* A body held turning with the planet since T = 0 (on the pad, on the
+ * bench's pivot): from its place r0 and attitude q0 at T = 0, r, v, q and
+ * the body rates w at time t into out[13]. */
+RB_API void rb_held(const rb_body *b, double t, const double r0[3], const double q0[4],
+                    double out[13]);
+
 /* The effectors alone, each into ft[6] = force (body axes), torque about
  * the centre of mass com (effectors/engine.py, aero.py, nozzles.py). */
 RB_API void rb_engine_ft(double thrust, const double dir[3], double exit_station,

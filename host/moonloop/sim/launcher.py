@@ -277,6 +277,7 @@ class RigidLauncher(MissionCommands):
         props = [s.propellant_kg for s in self._veh.stages]
         self._y = state.make(r, v, q, w_body, props)
         self._pad_r0, self._pad_q0 = r.copy(), q.copy()
+        self._body.hold_from(r, q)
         self._on_pad = self.mission.held_on_pad
 
     # ---- the 3-DOF simulator's API ------------------------------------------------------
@@ -344,8 +345,10 @@ class RigidLauncher(MissionCommands):
         """What the board's gyro and accelerometer show for the coming
         physics step (their own axes), from the truth now."""
         rates = self._gyro.read(self._t, self._y[state.W])
-        force = self._accel.read(self._t, self._specific_force_body())
-        return SensorSample(tuple(float(v) for v in rates), tuple(float(v) for v in force),
+        accel = self._accel       # the specific force only when the part samples (50 Hz)
+        force = (accel.read(self._t, self._specific_force_body()) if accel.due(self._t)
+                 else accel.held)
+        return SensorSample(tuple(rates.tolist()), tuple(force.tolist()),
                             self.settings.temperature_c)
 
     def sensors(self) -> SensorSample:
@@ -508,9 +511,7 @@ class RigidLauncher(MissionCommands):
         with the planet) and turns only about the bench axis (the other
         rates are removed; the planet's own 7e-5 rad/s with them)."""
         y, axis = self._y, self.settings.bench.axis
-        turn = quaternion.to_matrix(quaternion.about_axis(self._axis, self._w_earth * self._t))
-        y[state.R] = turn @ self._pad_r0
-        y[state.V] = self._w_earth * vec.cross(self._axis, y[state.R])
+        y[0:6] = self._body.held(self._t)[0:6]
         w = y[state.W]
         y[state.W] = np.where(np.arange(3) == axis, w, 0.0)
 
@@ -579,13 +580,7 @@ class RigidLauncher(MissionCommands):
 
     def _pad_state(self, t: float, propellant: np.ndarray) -> np.ndarray:
         """The held vehicle at time t: turned with the planet since T = 0."""
-        turn = quaternion.about_axis(self._axis, self._w_earth * t)
-        rotation = quaternion.to_matrix(turn)
-        r = rotation @ self._pad_r0
-        v = self._w_earth * vec.cross(self._axis, r)
-        q = quaternion.multiply(turn, self._pad_q0)
-        w_body = quaternion.to_matrix(q).T @ (self._w_earth * self._axis)
-        return state.make(r, v, q, w_body, propellant)
+        return np.concatenate((self._body.held(t), propellant))
 
     def _margin(self, t: float) -> float:
         """Thrust less weight, on the pad."""

@@ -54,6 +54,8 @@ void rb_derivative(const rb_body *b, double t, const double *y, double *dy);
 void rb_rk4(const rb_body *b, double t0, const double *y, double h, double *out);
 void rb_propagate(const rb_body *b, double t0, const double *y, double h, int32_t steps,
                   double *out);
+void rb_held(const rb_body *b, double t, const double r0[3], const double q0[4],
+             double out[13]);
 void rb_engine_ft(double thrust, const double dir[3], double exit_station,
                   const double com[3], double ft[6]);
 void rb_aero_ft(const rb_body *b, double density, const double air_body[3],
@@ -242,6 +244,23 @@ class Body:
                           np.array(list(e.gravity)), e.mass, np.array(list(e.com)),
                           np.array(list(e.inertia)).reshape(3, 3), e.flow, e.density,
                           e.pressure)
+
+    def hold_from(self, r0, q0) -> None:
+        """Where and how the body stood at T = 0, for held()."""
+        self._r0 = np.array(r0, float).reshape(3)
+        self._q0 = np.array(q0, float).reshape(4)
+        self._held_out = np.empty(state.PROPELLANT)
+        ffi = self._ffi
+        self._held_args = (ffi.from_buffer("double[]", self._r0),
+                           ffi.from_buffer("double[]", self._q0),
+                           ffi.from_buffer("double[]", self._held_out))
+
+    def held(self, t: float) -> np.ndarray:
+        """r, v, q, w (13 values) at time t of the body held turning with the
+        planet since T = 0 from hold_from's r0, q0 (the pad, the bench's
+        pivot): a new array."""
+        self._lib.rb_held(self._c, t, *self._held_args)
+        return self._held_out.copy()
 
     def __deepcopy__(self, memo: dict) -> "Body":
         raise TypeError("a compiled rigid body is not copied: build another")

@@ -69,6 +69,9 @@ class Itg3200:
         else:
             self._b, self._a = [1.0], [1.0]
         self._zi: np.ndarray | None = None
+        self._weights: dict[int, tuple[float, np.ndarray]] = {}   # _filter_last's, per n
+        self._walk = math.radians(spec.bias_walk_deg_s_rt_s) * math.sqrt(self._period)
+        self._white = white_sigma_rad_s(spec)
 
     def read(self, t: float, rates_body: np.ndarray) -> np.ndarray:
         """What the registers show at time t (rad/s, exactly k LSB), the
@@ -94,14 +97,13 @@ class Itg3200:
         bias (with its random walk), white noise, the DLPF; only the last
         one when `last_only` (the registers show no other)."""
         sensed = self.spec.mounting @ np.asarray(rates_body, float)
-        walk = math.radians(self.spec.bias_walk_deg_s_rt_s) * math.sqrt(self._period)
+        walk = self._walk
         if walk > 0.0:
             biases = self.bias + np.cumsum(self._rng.normal(0.0, walk, (n, 3)), axis=0)
             self.bias = biases[-1]
         else:
-            biases = np.broadcast_to(self.bias, (n, 3))
-        raw = (self.scale * sensed + biases
-               + self._rng.normal(0.0, white_sigma_rad_s(self.spec), (n, 3)))
+            biases = self.bias
+        raw = (self.scale * sensed + biases) + self._rng.normal(0.0, self._white, (n, 3))
         if last_only:
             return self._filter_last(raw)
         return self._filter(raw)
@@ -115,9 +117,12 @@ class Itg3200:
         if self._zi is None:
             self._zi = raw[0] * a
         n = len(raw)
-        weights = (1.0 - a) * a ** np.arange(n - 1, -1, -1)
+        kept = self._weights.get(n)
+        if kept is None:
+            kept = (a ** (n - 1), (1.0 - a) * a ** np.arange(n - 1, -1, -1))
+            self._weights[n] = kept
         # zi = a y_prev, so the contribution of the past is a^(n-1) zi.
-        y = a ** (n - 1) * self._zi + weights @ raw
+        y = kept[0] * self._zi + kept[1] @ raw
         self._zi = a * y
         return y
 

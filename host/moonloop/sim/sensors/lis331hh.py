@@ -51,6 +51,15 @@ class Lis331hh:
         self._sigma = (spec.noise_density_ug_rt_hz * 1e-6 * C.G0
                        * math.sqrt(spec.bandwidth_hz * math.pi / 2.0))
 
+    def due(self, t: float) -> bool:
+        """Whether a read at time t takes a new sample (else it shows the
+        held one, whatever the specific force: the caller may skip it)."""
+        return int(math.floor(t / self._period + 1e-9)) + 1 > self._next_sample
+
+    @property
+    def held(self) -> np.ndarray:
+        return self._held
+
     def read(self, t: float, specific_force_body: np.ndarray) -> np.ndarray:
         """What the registers show at time t (m/s^2, whole digits)."""
         due = int(math.floor(t / self._period + 1e-9)) + 1
