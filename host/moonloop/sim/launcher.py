@@ -119,8 +119,12 @@ def linear_mass_properties(settings: RigidSettings, veh: vehicle.Vehicle, active
     return _Linear(m, first, about, np.zeros(3), np.zeros((3, 3)))
 
 
-def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    c = float(a @ b) / (float(vec.norm(a)) * float(vec.norm(b)))
+def _angle_deg(a, b) -> float:
+    """The angle between two 3-vectors (in floats: it runs every physics step)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    c = (a0 * b0 + a1 * b1 + a2 * b2) / (math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+                                         * math.sqrt(b0 * b0 + b1 * b1 + b2 * b2))
     return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
@@ -186,6 +190,7 @@ class RigidLauncher(MissionCommands):
         self._gm_dyn = self._gm if mission.gravity else 0.0
         self._orient = frames.planet_orientation(mission.frame, self._init.launch)
         self._axis = np.asarray(self._orient.axis, float)
+        self._axis_tuple = tuple(self._axis.tolist())
         self._w_earth = self._orient.rotation_rate
         air_table = self._air_table(mission)
         self._air = air_table.lookup
@@ -503,8 +508,10 @@ class RigidLauncher(MissionCommands):
         if self.settings.bench is not None:
             self._hold_on_bench()
         if self._lifted and not self._finished:
-            self._attitude_errors.append(_angle_deg(self._rotation()[:, 2],
-                                                    self._reference_direction()))
+            qw, qx, qy, qz = self._y[state.Q].tolist()       # z_b: R's third column
+            z_b = (2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx),
+                   1.0 - 2.0 * (qx * qx + qy * qy))
+            self._attitude_errors.append(_angle_deg(z_b, self._reference_tuple()))
 
     def _hold_on_bench(self) -> None:
         """The pivot's reactions: the body stays where the pivot is (turning
@@ -517,7 +524,10 @@ class RigidLauncher(MissionCommands):
 
     def _valves_over(self, t0: float, h: float) -> None:
         """Servo positions over the step: their mean is what the nozzles see."""
-        after = np.array([s.advance(t0, h) for s in self._servos])
+        after = [s.advance(t0, h) for s in self._servos]
+        if not self._any_open and not any(after) and not self._openings.any():
+            return              # closed and staying closed: nothing moves, nothing flows
+        after = np.array(after)
         self._step_openings = 0.5 * (self._openings + after)      # exact for a ramp
         self._any_open = bool(np.any(self._step_openings > 0.0))
         self._openings = after
@@ -717,8 +727,10 @@ class RigidLauncher(MissionCommands):
         """Apogee, insertion and ground contact in [t0, t1], times
         interpolated. True when the vehicle hit the ground (the state is
         then at contact)."""
-        alt0 = float(vec.norm(y0[state.R])) - self._radius
-        alt1 = float(vec.norm(y1[state.R])) - self._radius
+        x0, y0_, z0, vx0, vy0, vz0 = s0_ = y0[0:6].tolist()      # floats: every physics step
+        x1, y1_, z1, vx1, vy1, vz1 = s1_ = y1[0:6].tolist()
+        alt0 = math.sqrt(x0 * x0 + y0_ * y0_ + z0 * z0) - self._radius
+        alt1 = math.sqrt(x1 * x1 + y1_ * y1_ + z1 * z1) - self._radius
         if alt1 < 0.0:
             f = alt0 / (alt0 - alt1) if alt0 > alt1 else 1.0
             yc = state.normalised(y0 + f * (y1 - y0))
@@ -726,7 +738,8 @@ class RigidLauncher(MissionCommands):
             self._t = t0 + f * (t1 - t0)
             self._ground_contact()
             return True
-        s0, s1 = _radial_speed(y0), _radial_speed(y1)
+        s0 = x0 * vx0 + y0_ * vy0 + z0 * vz0
+        s1 = x1 * vx1 + y1_ * vy1 + z1 * vz1
         # On the bench the pivot puts the body back after every step: the
         # radial speed within a step is the nozzles' push, not a flight.
         if s0 > 0.0 >= s1 and self.settings.bench is None:
@@ -737,9 +750,9 @@ class RigidLauncher(MissionCommands):
                 self._first_apogee = ev
         if self._burning() and not self._inserted and self.mission.gravity:
             floor = self.mission.orbit_min_perigee_m + self._radius
-            g1 = orbit.perigee_radius(*y1[state.R], *y1[state.V], self._gm) - floor
-            if g1 >= 0.0 and orbit.energy(*y1[state.R], *y1[state.V], self._gm) < 0.0:
-                g0 = orbit.perigee_radius(*y0[state.R], *y0[state.V], self._gm) - floor
+            g1 = orbit.perigee_radius(*s1_, self._gm) - floor
+            if g1 >= 0.0 and orbit.energy(*s1_, self._gm) < 0.0:
+                g0 = orbit.perigee_radius(*s0_, self._gm) - floor
                 f = 0.0 if g0 >= 0.0 else (-g0) / (g1 - g0)
                 yi = y0 + f * (y1 - y0)
                 self._inserted = True
@@ -808,11 +821,14 @@ class RigidLauncher(MissionCommands):
 
     def _reference_direction(self) -> np.ndarray:
         """The pitch program's direction (guidance.py) at the current place."""
-        r = self._y[state.R]
-        up = r / float(vec.norm(r))
-        angle = self._program.angle_deg(self._alt())
-        return np.asarray(guidance.thrust_direction(tuple(up), self._init.heading_deg, angle,
-                                                    tuple(self._axis)))
+        return np.asarray(self._reference_tuple())
+
+    def _reference_tuple(self) -> tuple[float, float, float]:
+        x, y, z = self._y[state.R].tolist()
+        r = math.sqrt(x * x + y * y + z * z)
+        angle = self._program.angle_deg(r - self._radius)
+        return guidance.thrust_direction((x / r, y / r, z / r), self._init.heading_deg, angle,
+                                         self._axis_tuple)
 
     def _lat_lon(self) -> tuple[float, float]:
         fixed = self._orient.fixed_to_frame_at(self._t).T @ self._y[state.R]

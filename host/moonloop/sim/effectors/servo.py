@@ -67,6 +67,8 @@ class Servo:
     def advance(self, t0: float, dt: float) -> float:
         """Move from t0 to t0 + dt; returns the opening at t0 + dt. A command
         issued at t reaches the valve at t + dead time."""
+        if not self._pending and self.opening == self._delayed:
+            return self.opening             # at rest on the last command
         t1 = t0 + dt
         t = t0
         for _ in range(len(self._pending) + 1):
