@@ -24,14 +24,23 @@ the spread between runs is other work's, so each figure is the best of
 Then the two halves alone, for the budget: the host's physics step with a
 fixed readback (no box), and the board replaying the same kind of steps
 (bench_plant.py's flight: the transcript's DATA every 50 ms, a sample that
-changes every step) with nothing to wait for on the host.
+changes every step) with nothing to wait for on the host; and which half
+limits the loop (the larger CPU a step under simavr).
+
+With --before DIR (a checkout of an older commit, e.g. `git worktree add
+/tmp/before 422d8d6`, the last one with the rigid body's step in Python),
+the host alone is also measured on DIR's package, alternately with this
+tree's, in a child process (--tree DIR --host-alone: the same function on
+that package, the compiled library of this tree): before/after figures
+from the same machine at the same time.
 
 Run: .venv/bin/python bench/bench_physical_loop.py [--seconds 20] [--repeat 3]
-     [--missions vector-bench,wikilauncher-6dof] [--links sil,simavr]
+     [--missions vector-bench,wikilauncher-6dof] [--links sil,simavr] [--before DIR]
 """
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import subprocess
 import sys
@@ -40,7 +49,16 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "host"))
+
+
+def _tree() -> Path:
+    """The tree whose package is measured (--tree, read before the imports)."""
+    if "--tree" in sys.argv[:-1]:
+        return Path(sys.argv[sys.argv.index("--tree") + 1]).resolve()
+    return REPO
+
+
+sys.path.insert(0, str(_tree() / "host"))
 from moonloop.mission import load_mission  # noqa: E402
 from moonloop.runner import RunOptions  # noqa: E402
 from moonloop.session import SessionConfig, run_session  # noqa: E402
@@ -55,8 +73,8 @@ import bench_plant  # noqa: E402
 # A tree from before RunOptions.overlap (for before/after figures: copy this
 # file into it) has the serial order only.
 HAS_OVERLAP = "overlap" in RunOptions.__dataclass_fields__
-MISSIONS = {"vector-bench": REPO / "missions" / "vector-bench.toml",
-            "wikilauncher-6dof": REPO / "missions" / "wikilauncher-6dof.toml"}
+MISSIONS = {"vector-bench": _tree() / "missions" / "vector-bench.toml",
+            "wikilauncher-6dof": _tree() / "missions" / "wikilauncher-6dof.toml"}
 CLOSED = (1000.0, 1000.0, 1000.0, 1000.0)
 
 
@@ -99,13 +117,38 @@ def host_alone(path: Path, seconds: float) -> tuple[float, float]:
     return sim.t, time.perf_counter() - start
 
 
+def host_alone_us(path: Path, seconds: float, repeat: int) -> float:
+    """The host alone's best wall time a physics step (us)."""
+    t, wall = min((host_alone(path, seconds) for _ in range(repeat)), key=lambda r: r[1] / r[0])
+    return wall / (t / 0.005) * 1e6
+
+
+def host_alone_before(tree: Path, name: str, seconds: float, repeat: int) -> float:
+    """host_alone_us on another tree's package (a child process)."""
+    if not (tree / "host" / "moonloop").is_dir():
+        sys.exit(f"bench_physical_loop: --before {tree}: no host/moonloop package there")
+    env = dict(os.environ, MOONLOOP_SIM_LIBRARY=str(REPO / "build" / "native" / "libmoonsim.so"))
+    out = subprocess.run([sys.executable, __file__, "--tree", str(tree), "--host-alone",
+                          "--missions", name, "--seconds", str(seconds), "--repeat", str(repeat)],
+                         env=env, check=True, capture_output=True, text=True, timeout=600).stdout
+    return float(out.split()[-1])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=20.0, help="emulated seconds a flight")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--missions", default="vector-bench,wikilauncher-6dof")
     parser.add_argument("--links", default="sil,simavr")
+    parser.add_argument("--before", type=Path, default=None,
+                        help="an older checkout: its host alone measured too")
+    parser.add_argument("--tree", type=Path, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--host-alone", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.host_alone:          # the child of --before: one figure, on --tree's package
+        print(f"{host_alone_us(MISSIONS[args.missions], args.seconds, max(1, args.repeat)):.1f}")
+        return
+    subprocess.run(["make", "-s", "sim-lib"], cwd=REPO, check=True)
     subprocess.run(["make", "-s", "firmware", "APP=launcher"], cwd=REPO, check=True)
     subprocess.run(["make", "-s", "hil", "native", "APP=launcher"], cwd=REPO, check=True)
     repeat = max(1, args.repeat)
@@ -116,11 +159,13 @@ def main() -> None:
         for name in [m for m in args.missions.split(",") if m]:
             path = MISSIONS[name]
             ratios: dict[tuple[str, bool], float] = {}
+            cpus: dict[tuple[str, bool], tuple[float, float]] = {}
             for spec in links:
                 for overlap in ((True, False) if HAS_OVERLAP else (False,)):
                     runs = [fly(path, spec, args.seconds, overlap, Path(tmp)) for _ in range(repeat)]
                     t, wall, steps, host_cpu, box_cpu = min(runs, key=lambda r: r[1] / r[0])
                     ratios[(spec, overlap)] = t / wall
+                    cpus[(spec, overlap)] = (host_cpu / steps * 1e6, box_cpu / steps * 1e6)
                     line = (f"  {name:18s} {spec:6s} {'overlap' if overlap else 'serial ':7s}: "
                             f"{t:g} s in {wall:.2f} s wall = {t / wall:5.1f}x real time, "
                             f"{wall / steps * 1e6:4.0f} us a physics step")
@@ -133,10 +178,22 @@ def main() -> None:
                 if ("sil", overlap) in ratios and ("simavr", overlap) in ratios:
                     print(f"  {name:18s} simavr / SIL ({'overlap' if overlap else 'serial'}): "
                           f"{ratios[('simavr', overlap)] / ratios[('sil', overlap)]:.2f}")
-            t, wall = min((host_alone(path, args.seconds) for _ in range(repeat)),
-                          key=lambda r: r[1] / r[0])
-            print(f"  {name:18s} host alone (rigid body, valves closed, no box): "
-                  f"{t / wall:5.1f}x real time, {wall / (t / 0.005) * 1e6:4.0f} us a physics step")
+            if ("simavr", True) in cpus:
+                host, box = cpus[("simavr", True)]
+                print(f"  {name:18s} simavr overlap limited by the "
+                      f"{'board' if box >= host else 'host'}: CPU a step host {host:.0f} us, "
+                      f"box {box:.0f} us (10x real time needs <= 500 us a step of each, "
+                      "and a core for each)")
+            if args.before is not None:
+                before = host_alone_before(args.before, name, args.seconds, repeat)
+                now = host_alone_us(path, args.seconds, repeat)
+                print(f"  {name:18s} host alone, before ({args.before}): {0.005e6 / before:5.1f}x "
+                      f"real time, {before:4.0f} us a physics step; now: {0.005e6 / now:5.1f}x, "
+                      f"{now:4.0f} us ({before / now:.1f} times cheaper)")
+            else:
+                now = host_alone_us(path, args.seconds, repeat)
+                print(f"  {name:18s} host alone (rigid body, valves closed, no box): "
+                      f"{0.005e6 / now:5.1f}x real time, {now:4.0f} us a physics step")
     if "simavr" in links:
         wall, steps, _ = min(bench_plant.fly(LAUNCHER_ELF, args.seconds, 0.005)
                              for _ in range(repeat))
