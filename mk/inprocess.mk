@@ -14,9 +14,10 @@ INPROC_CFLAGS := $(NATIVE_CFLAGS) $(APP_DEFS) -DINPROC_APP_NAME='"$(APP)"' -fPIC
 INPROC_LDFLAGS := -shared -Wl,-Bsymbolic -Wl,-z,defs
 
 # The 3-DOF point mass's dynamics (sim/pointmass.c), which the simulator
-# calls (host/moonloop/models/pointmass.py): no firmware in it.
+# calls (host/moonloop/models/pointmass.py), and the 6-DOF rigid body's
+# (sim/rigidbody.c, host/moonloop/sim/rigidbody.py): no firmware in it.
 SIM_LIB := $(NATIVE_DIR)/libmoonsim.so
-SIM_SRCS := $(wildcard sim/*.c)
+SIM_SRCS := $(sort $(wildcard sim/*.c) sim/rigidbody.c)
 SIM_CFLAGS := $(WARN) -O2 -g -fPIC -fvisibility=hidden -ffp-contract=off
 
 # The in-process HAL's unit test (tests/firmware/test_inproc.c, run by
