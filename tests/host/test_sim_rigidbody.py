@@ -136,3 +136,17 @@ def test_engine_thrust_is_along_the_axis_at_the_nozzle_exit():
     f, tau = rigidbody.engine_force_torque(100.0, (0.0, 0.0, 1.0), 0.2, (0.01, 0.0, 0.8))
     np.testing.assert_allclose(f, [0.0, 0.0, 100.0])
     np.testing.assert_allclose(tau, [0.0, 1.0, 0.0], atol=1e-15)
+
+
+def test_a_launcher_copies_with_a_body_of_its_own(wikilauncher):
+    import copy
+    sim = _in_flight(wikilauncher, 3.0)
+    twin = copy.deepcopy(sim)
+    assert twin._body is not sim._body
+    for _ in range(60):                 # interleaved: neither disturbs the other
+        for s in (sim, twin):
+            s.sense()
+            s.actuate(ActuatorReadback(s.t, (1000.0, 1000.0, 2000.0, 1000.0)))
+            s.advance()
+    assert twin.state_row() == sim.state_row()
+    assert np.array_equal(twin._y, sim._y) and sim.t > 3.2

@@ -222,7 +222,6 @@ class RigidLauncher(MissionCommands):
         self._body.set_planet(self._gm_dyn, self._radius, self._w_earth, self._axis,
                               C.EARTH_J2 if mission.j2 and mission.gravity else 0.0,
                               pointmass.Atmosphere(air_table))
-        self._curves = [pointmass.Curve(s.curve) for s in self._veh.stages]
         self._stack_to_body()
         self._gyro = Itg3200(settings.gyro, self._rng)
         self._accel = Lis331hh(settings.accel, self._rng)
@@ -606,8 +605,7 @@ class RigidLauncher(MissionCommands):
         body.set_stack(lin.mass, lin.first, lin.about_origin, lin.grain_first,
                        lin.grain_about_origin, active)
         if active < self._n_stages:
-            body.set_engine(self._veh.stages[active], self._curves[active],
-                            self._stage_bases[active],
+            body.set_engine(self._veh.stages[active], self._stage_bases[active],
                             engine.thrust_direction(self._tilts[active]))
         else:
             body.set_engine(None)

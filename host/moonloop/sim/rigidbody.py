@@ -152,19 +152,24 @@ class Body:
             c.about[i], c.grain_about[i] = float(about[i]), float(grain_about[i])
         c.active = active if 0 <= active < c.n_prop else -1
 
-    def set_engine(self, stage: StageSpec | None, curve: pointmass.Curve | None = None,
-                   exit_station: float = 0.0, direction=(0.0, 0.0, 1.0)) -> None:
+    def set_engine(self, stage: StageSpec | None, exit_station: float = 0.0,
+                   direction=(0.0, 0.0, 1.0)) -> None:
+        """The active stage's engine (None: none), its thrust curve copied
+        into C once per curve."""
         c = self._c
         if stage is None:
             c.thrust_n = c.kp = c.engine_exit_area = c.mass_flow = 0.0
             c.curve = self._ffi.NULL
-            self._keep["curve"] = None
             return
         kp, _ = stage.pressure_terms(1.0)
         c.thrust_n, c.kp, c.mass_flow = stage.thrust_n, kp, stage.mass_flow
         c.engine_exit_area = 0.0 if stage.engine == "moon2" else stage.exit_area_m2
-        self._keep["curve"] = curve
-        c.curve = curve.c if curve is not None else self._ffi.NULL
+        curves = self._keep.setdefault("curves", {})
+        held = curves.get(id(stage.curve))
+        if held is None or held[0] is not stage.curve:
+            held = (stage.curve, pointmass.Curve(stage.curve))
+            curves[id(stage.curve)] = held
+        c.curve = held[1].c
         c.exit_station = exit_station
         c.dir[0], c.dir[1], c.dir[2] = (float(d) for d in direction)
 
@@ -263,7 +268,16 @@ class Body:
         return self._held_out.copy()
 
     def __deepcopy__(self, memo: dict) -> "Body":
-        raise TypeError("a compiled rigid body is not copied: build another")
+        """A copy of a launcher gets a body of its own (cffi memory is not
+        copied by deepcopy): the same settings, on the same immutable air
+        table and thrust curves."""
+        twin = Body(self._c.n_prop)
+        self._ffi.memmove(twin._c, self._c, self._ffi.sizeof("rb_body"))
+        twin._keep = {"atmosphere": self._keep.get("atmosphere"),
+                      "curves": dict(self._keep.get("curves", {}))}
+        if hasattr(self, "_r0"):
+            twin.hold_from(self._r0, self._q0)
+        return twin
 
 
 def _split(ft: list[float]) -> tuple[np.ndarray, np.ndarray]:
