@@ -27,12 +27,13 @@ fixed readback (no box), and the board replaying the same kind of steps
 changes every step) with nothing to wait for on the host; and which half
 limits the loop (the larger CPU a step under simavr).
 
-With --before DIR (a checkout of an older commit, e.g. `git worktree add
-/tmp/before 422d8d6`, the last one with the rigid body's step in Python),
+With --before DIR (an older commit's tree, e.g. `mkdir /tmp/before && git
+archive 422d8d6 | tar -x -C /tmp/before`: the last commit with the rigid
+body's step in Python),
 the host alone is also measured on DIR's package, alternately with this
-tree's, in a child process (--tree DIR --host-alone: the same function on
-that package, the compiled library of this tree): before/after figures
-from the same machine at the same time.
+tree's (best of --repeat each), in a child process (--tree DIR
+--host-alone: the same function on that package, the compiled library of
+this tree): before/after figures from the same machine at the same time.
 
 Run: .venv/bin/python bench/bench_physical_loop.py [--seconds 20] [--repeat 3]
      [--missions vector-bench,wikilauncher-6dof] [--links sil,simavr] [--before DIR]
@@ -40,6 +41,7 @@ Run: .venv/bin/python bench/bench_physical_loop.py [--seconds 20] [--repeat 3]
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import resource
 import subprocess
@@ -185,8 +187,10 @@ def main() -> None:
                       f"box {box:.0f} us (10x real time needs <= 500 us a step of each, "
                       "and a core for each)")
             if args.before is not None:
-                before = host_alone_before(args.before, name, args.seconds, repeat)
-                now = host_alone_us(path, args.seconds, repeat)
+                before = now = math.inf       # alternately, so both see the same load
+                for _ in range(repeat):
+                    before = min(before, host_alone_before(args.before, name, args.seconds, 1))
+                    now = min(now, host_alone_us(path, args.seconds, 1))
                 print(f"  {name:18s} host alone, before ({args.before}): {0.005e6 / before:5.1f}x "
                       f"real time, {before:4.0f} us a physics step; now: {0.005e6 / now:5.1f}x, "
                       f"{now:4.0f} us ({before / now:.1f} times cheaper)")
