@@ -82,6 +82,17 @@ def test_compiled_derivative_is_the_model_layers_sum(wikilauncher, seconds):
     b = _reference_derivative(sim, sim.t, y)
     scale = np.maximum(np.abs(b), 1e-9)
     assert np.max(np.abs(a - b) / scale) < 1e-11, (a, b)
+    # What the sum was made of: the stack's mass properties of that instant
+    # (linear in the grain), gravity and the air.
+    e = sim._body.evaluate(sim.t, y)
+    props = sim._linear.at(max(float(y[state.PROPELLANT]), 0.0))
+    assert e.mass == pytest.approx(props.mass, rel=1e-14)
+    np.testing.assert_allclose(e.centre_of_mass, props.centre_of_mass, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(e.inertia, props.inertia, rtol=1e-12, atol=1e-14)
+    rho, p = sim._air(float(np.linalg.norm(y[state.R])) - sim._radius)
+    assert (e.density, e.pressure) == pytest.approx((rho, p), rel=1e-13)
+    np.testing.assert_allclose(e.gravity, gravity.point_mass(*y[state.R], sim._gm_dyn),
+                               rtol=1e-14)
     # Every term is in play: the engine burns, a valve is open, there is air.
     assert sim._burning() and sim._any_open and b[state.PROPELLANT] < 0.0
     assert sim._air(sim._alt())[0] > 0.0
