@@ -7,7 +7,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .massprops import MassProperties
-from . import vec
 
 P0_PA = 101_325.0         # sea-level standard pressure (Moon2.0's thrust loss reference)
 
@@ -36,11 +35,3 @@ class World:
         return 0.5 * self.density * float(self.air_velocity @ self.air_velocity)
 
 
-ZERO = np.zeros(3)
-
-
-def force_at(force_body: np.ndarray, point_body: np.ndarray,
-             truth: Truth) -> tuple[np.ndarray, np.ndarray]:
-    """A force applied at a body point: (F, tau about the centre of mass)."""
-    lever = np.asarray(point_body, float) - truth.props.centre_of_mass
-    return force_body, vec.cross(lever, force_body)
