@@ -36,18 +36,16 @@ import numpy as np
 from .. import constants as C
 from .. import frames, guidance, orbit, protocol
 from ..mission import Mission
-from ..models import atmosphere, gravity, vehicle
+from ..models import atmosphere, pointmass, vehicle
 from ..signals import ActuatorReadback, SensorSample
 from ..simulator import Event, Jettison, MissionCommands
-from . import integrate, quaternion, state, vec
+from . import quaternion, rigidbody, state, vec
 from .config import RigidSettings, default_settings
-from .dynamics import derivative
 from .effectors import aero, engine, nozzles
 from .effectors.servo import Servo
 from .massprops import MassProperties, Solid, axial_solid, mass_properties
 from .sensors.itg3200 import Itg3200
 from .sensors.lis331hh import Lis331hh
-from .world import Truth, World
 
 _MAX_SEGMENTS = 4           # per physics step: burnout, lift-off, the rest
 _EPS_T = 1e-9
@@ -121,8 +119,12 @@ def linear_mass_properties(settings: RigidSettings, veh: vehicle.Vehicle, active
     return _Linear(m, first, about, np.zeros(3), np.zeros((3, 3)))
 
 
-def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    c = float(a @ b) / (float(vec.norm(a)) * float(vec.norm(b)))
+def _angle_deg(a, b) -> float:
+    """The angle between two 3-vectors (in floats: it runs every physics step)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    c = (a0 * b0 + a1 * b1 + a2 * b2) / (math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+                                         * math.sqrt(b0 * b0 + b1 * b1 + b2 * b2))
     return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
@@ -188,8 +190,10 @@ class RigidLauncher(MissionCommands):
         self._gm_dyn = self._gm if mission.gravity else 0.0
         self._orient = frames.planet_orientation(mission.frame, self._init.launch)
         self._axis = np.asarray(self._orient.axis, float)
+        self._axis_tuple = tuple(self._axis.tolist())
         self._w_earth = self._orient.rotation_rate
-        self._air = self._air_table(mission).lookup
+        air_table = self._air_table(mission)
+        self._air = air_table.lookup
         self._program = guidance.PitchProgram.from_init(self._init)
         # Stages and command.
         self._n_stages = len(self._veh.stages)
@@ -210,9 +214,15 @@ class RigidLauncher(MissionCommands):
         self._openings = np.zeros(nozzles.N_NOZZLES)          # the valves now
         self._step_openings = np.zeros(nozzles.N_NOZZLES)     # their mean over the physics step
         self._any_open = False                                # any of them above 0
-        self._kept: tuple | None = None                       # _evaluate's valve-free part, kept
         self._open_time = np.zeros(nozzles.N_NOZZLES)
         self._gas_kg = 0.0
+        # The equations of motion, compiled (sim/rigidbody.c): the planet and
+        # the air once, the stack at each separation, the command per step.
+        self._body = rigidbody.Body(self._n_stages)
+        self._body.set_planet(self._gm_dyn, self._radius, self._w_earth, self._axis,
+                              C.EARTH_J2 if mission.j2 and mission.gravity else 0.0,
+                              pointmass.Atmosphere(air_table))
+        self._stack_to_body()
         self._gyro = Itg3200(settings.gyro, self._rng)
         self._accel = Lis331hh(settings.accel, self._rng)
         # The truth.
@@ -272,6 +282,7 @@ class RigidLauncher(MissionCommands):
         props = [s.propellant_kg for s in self._veh.stages]
         self._y = state.make(r, v, q, w_body, props)
         self._pad_r0, self._pad_q0 = r.copy(), q.copy()
+        self._body.hold_from(r, q)
         self._on_pad = self.mission.held_on_pad
 
     # ---- the 3-DOF simulator's API ------------------------------------------------------
@@ -339,8 +350,10 @@ class RigidLauncher(MissionCommands):
         """What the board's gyro and accelerometer show for the coming
         physics step (their own axes), from the truth now."""
         rates = self._gyro.read(self._t, self._y[state.W])
-        force = self._accel.read(self._t, self._specific_force_body())
-        return SensorSample(tuple(float(v) for v in rates), tuple(float(v) for v in force),
+        accel = self._accel       # the specific force only when the part samples (50 Hz)
+        force = (accel.read(self._t, self._specific_force_body()) if accel.due(self._t)
+                 else accel.held)
+        return SensorSample(tuple(rates.tolist()), tuple(force.tolist()),
                             self.settings.temperature_c)
 
     def sensors(self) -> SensorSample:
@@ -495,23 +508,26 @@ class RigidLauncher(MissionCommands):
         if self.settings.bench is not None:
             self._hold_on_bench()
         if self._lifted and not self._finished:
-            self._attitude_errors.append(_angle_deg(self._rotation()[:, 2],
-                                                    self._reference_direction()))
+            qw, qx, qy, qz = self._y[state.Q].tolist()       # z_b: R's third column
+            z_b = (2.0 * (qx * qz + qw * qy), 2.0 * (qy * qz - qw * qx),
+                   1.0 - 2.0 * (qx * qx + qy * qy))
+            self._attitude_errors.append(_angle_deg(z_b, self._reference_tuple()))
 
     def _hold_on_bench(self) -> None:
         """The pivot's reactions: the body stays where the pivot is (turning
         with the planet) and turns only about the bench axis (the other
         rates are removed; the planet's own 7e-5 rad/s with them)."""
         y, axis = self._y, self.settings.bench.axis
-        turn = quaternion.to_matrix(quaternion.about_axis(self._axis, self._w_earth * self._t))
-        y[state.R] = turn @ self._pad_r0
-        y[state.V] = self._w_earth * vec.cross(self._axis, y[state.R])
+        y[0:6] = self._body.held(self._t)[0:6]
         w = y[state.W]
         y[state.W] = np.where(np.arange(3) == axis, w, 0.0)
 
     def _valves_over(self, t0: float, h: float) -> None:
         """Servo positions over the step: their mean is what the nozzles see."""
-        after = np.array([s.advance(t0, h) for s in self._servos])
+        after = [s.advance(t0, h) for s in self._servos]
+        if not self._any_open and not any(after) and not self._openings.any():
+            return              # closed and staying closed: nothing moves, nothing flows
+        after = np.array(after)
         self._step_openings = 0.5 * (self._openings + after)      # exact for a ramp
         self._any_open = bool(np.any(self._step_openings > 0.0))
         self._openings = after
@@ -538,7 +554,7 @@ class RigidLauncher(MissionCommands):
             t1 = t_stop
         else:
             y0 = self._y
-            y1 = integrate.rk4_step(self._derivative, t0, y0, t1 - t0)
+            y1 = self._rk4(t0, y0, t1 - t0)
             if self._flight_events(t0, y0, t1, y1):
                 return
             self._y = y1
@@ -564,7 +580,7 @@ class RigidLauncher(MissionCommands):
                 t_lo = t0 + (t1 - t0) * (-m0) / (m1 - m0)
         t_stop = t1 if t_lo is None else t_lo
         if t_stop > t0:
-            y1 = integrate.rk4_step(self._derivative, t0, self._y, t_stop - t0)
+            y1 = self._rk4(t0, self._y, t_stop - t0)
             self._y = self._pad_state(t_stop, y1[state.PROPELLANT:])
         if t_lo is not None:
             self._on_pad = False
@@ -574,13 +590,7 @@ class RigidLauncher(MissionCommands):
 
     def _pad_state(self, t: float, propellant: np.ndarray) -> np.ndarray:
         """The held vehicle at time t: turned with the planet since T = 0."""
-        turn = quaternion.about_axis(self._axis, self._w_earth * t)
-        rotation = quaternion.to_matrix(turn)
-        r = rotation @ self._pad_r0
-        v = self._w_earth * vec.cross(self._axis, r)
-        q = quaternion.multiply(turn, self._pad_q0)
-        w_body = quaternion.to_matrix(q).T @ (self._w_earth * self._axis)
-        return state.make(r, v, q, w_body, propellant)
+        return np.concatenate((self._body.held(t), propellant))
 
     def _margin(self, t: float) -> float:
         """Thrust less weight, on the pad."""
@@ -588,63 +598,38 @@ class RigidLauncher(MissionCommands):
         out = self._engine_output(t, self._pressure())
         return out.thrust_n - self._masses()[0] * self._gm_dyn / r2
 
-    # ---- forces and the state derivative -------------------------------------------------
-    def _derivative(self, t: float, y: np.ndarray) -> np.ndarray:
-        ev = self._evaluate(t, y)
-        rate = np.zeros(self._n_stages)
-        if self._active < self._n_stages:
-            rate[self._active] = -ev.flow
-        return derivative(y, ev.gravity, ev.force, ev.torque, ev.props.mass, ev.props.inertia, rate,
-                          ev.rotation)
-
-    def _evaluate(self, t: float, y: np.ndarray, keep: bool = False) -> "_Evaluation":
-        """Every effector's force and torque at (t, y). With `keep`, what does
-        not depend on the valves (mass properties, gravity, air, engine,
-        aerodynamics) is kept for the next call at the same t, y and command
-        state: sense() evaluates the state that the next step's first RK4
-        stage evaluates again, with new valve openings only. The sum is
-        formed in the same order either way, so the numbers are the same."""
-        key = (t, y.tobytes(), self._active, self._rt, self._stage_state, self._aborted,
-               self._ignition_t)
-        kept = self._kept
-        if kept is not None and kept[0] == key:
-            props, g, rotation, truth, world, flow, engine_ft, aero_ft = kept[1]
+    # ---- forces and the state derivative (compiled: sim/rigidbody.c) ---------------------
+    def _stack_to_body(self) -> None:
+        """The stack now (after a separation) into the compiled body: mass
+        properties linear in the active grain, engine, aerodynamics, nozzles."""
+        body, lin, active = self._body, self._linear, self._active
+        body.set_stack(lin.mass, lin.first, lin.about_origin, lin.grain_first,
+                       lin.grain_about_origin, active)
+        if active < self._n_stages:
+            body.set_engine(self._veh.stages[active], self._stage_bases[active],
+                            engine.thrust_direction(self._tilts[active]))
         else:
-            r, v = y[state.R], y[state.V]
-            rotation = quaternion.to_matrix(y[state.Q])
-            grain = (float(y[state.PROPELLANT + self._active]) if self._active < self._n_stages
-                     else 0.0)
-            props = self._linear.at(max(grain, 0.0))
-            rn = float(vec.norm(r))
-            g = -self._gm_dyn / rn ** 3 * r
-            if self.mission.j2 and self.mission.gravity:
-                g = g + np.array(gravity.j2(*r, tuple(self._axis), self._gm, self._radius))
-            rho, p = self._air(rn - self._radius)
-            world = World(rho, p, self._air_velocity(r, v), g)
-            truth = Truth(r, v, rotation, y[state.W], props)
-            flow = 0.0
-            engine_ft = aero_ft = None
-            if self._burning() and grain > 0.0:
-                out = self._engine_output(t, p)
-                flow = out.flow_kg_s
-                cmd = engine.EngineCommand(out.thrust_n, self._stage_bases[self._active],
-                                           self._tilts[self._active])
-                engine_ft = engine.force_torque(truth, world, cmd)
-            if rho > 0.0:
-                aero_ft = aero.force_torque(truth, world, self._aero_now)
-            if keep:
-                self._kept = (key, (props, g, rotation, truth, world, flow, engine_ft, aero_ft))
-        force, torque = np.zeros(3), np.zeros(3)
-        if engine_ft is not None:
-            force, torque = force + engine_ft[0], torque + engine_ft[1]
+            body.set_engine(None)
+        a = self._aero_now
+        body.set_aero(a.cd, a.reference_area_m2, a.cn_alpha_per_rad, a.cp_station_m, a.cmq,
+                      a.reference_length_m)
         n = self.settings.nozzles
-        if n is not None and self._active < n.stage and self._any_open:
-            cmd = nozzles.NozzleCommand(tuple(self._step_openings), self._feed_pa())
-            f, tau = nozzles.force_torque(truth, world, cmd, n.geometry, n.gas)
-            force, torque = force + f, torque + tau
-        if aero_ft is not None:
-            force, torque = force + aero_ft[0], torque + aero_ft[1]
-        return _Evaluation(props, g, force, torque, flow, rotation)
+        body.set_nozzles(n.geometry if n else None, n.gas if n else None, self._feed_pa())
+
+    def _command_to_body(self) -> None:
+        """The engine's state and the valves' mean openings over the step:
+        the effectors the derivative sums (engine while burning and the
+        grain lasts; nozzles on the stages below theirs while a valve is
+        open; aerodynamics in air)."""
+        n = self.settings.nozzles
+        self._body.command(self._burning(), self._rt, self._ignition_t,
+                           n is not None and self._active < n.stage and self._any_open,
+                           self._step_openings)
+
+    def _rk4(self, t0: float, y: np.ndarray, h: float) -> np.ndarray:
+        """One RK4 step of the whole state (sim/rigidbody.c)."""
+        self._command_to_body()
+        return self._body.rk4(t0, y, h)
 
     def _aero_spec(self) -> aero.AeroSpec:
         cda = self._veh.drag_area(self._active)
@@ -672,8 +657,8 @@ class RigidLauncher(MissionCommands):
             centripetal = self._w_earth * vec.cross(self._axis, y[state.V])
             g = -self._gm_dyn / float(vec.norm(r)) ** 3 * r
             return self._rotation().T @ (centripetal - g)
-        ev = self._evaluate(self._t, y, keep=True)
-        return ev.force / ev.props.mass
+        self._command_to_body()
+        return np.array(self._body.specific_force(self._t, y))
 
     # ---- engine and stages ---------------------------------------------------------------
     def _engine_output(self, t: float, pressure: float) -> engine.EngineOutput:
@@ -732,6 +717,7 @@ class RigidLauncher(MissionCommands):
         self._stage_state = "ready" if self._active < self._n_stages else "spent"
         self._linear = linear_mass_properties(self.settings, self._veh, self._active)
         self._aero_now = self._aero_spec()
+        self._stack_to_body()
 
     def _propellant(self) -> float:
         if self._active >= self._n_stages:
@@ -746,8 +732,10 @@ class RigidLauncher(MissionCommands):
         """Apogee, insertion and ground contact in [t0, t1], times
         interpolated. True when the vehicle hit the ground (the state is
         then at contact)."""
-        alt0 = float(vec.norm(y0[state.R])) - self._radius
-        alt1 = float(vec.norm(y1[state.R])) - self._radius
+        x0, y0_, z0, vx0, vy0, vz0 = s0_ = y0[0:6].tolist()      # floats: every physics step
+        x1, y1_, z1, vx1, vy1, vz1 = s1_ = y1[0:6].tolist()
+        alt0 = math.sqrt(x0 * x0 + y0_ * y0_ + z0 * z0) - self._radius
+        alt1 = math.sqrt(x1 * x1 + y1_ * y1_ + z1 * z1) - self._radius
         if alt1 < 0.0:
             f = alt0 / (alt0 - alt1) if alt0 > alt1 else 1.0
             yc = state.normalised(y0 + f * (y1 - y0))
@@ -755,7 +743,8 @@ class RigidLauncher(MissionCommands):
             self._t = t0 + f * (t1 - t0)
             self._ground_contact()
             return True
-        s0, s1 = _radial_speed(y0), _radial_speed(y1)
+        s0 = x0 * vx0 + y0_ * vy0 + z0 * vz0
+        s1 = x1 * vx1 + y1_ * vy1 + z1 * vz1
         # On the bench the pivot puts the body back after every step: the
         # radial speed within a step is the nozzles' push, not a flight.
         if s0 > 0.0 >= s1 and self.settings.bench is None:
@@ -766,9 +755,9 @@ class RigidLauncher(MissionCommands):
                 self._first_apogee = ev
         if self._burning() and not self._inserted and self.mission.gravity:
             floor = self.mission.orbit_min_perigee_m + self._radius
-            g1 = orbit.perigee_radius(*y1[state.R], *y1[state.V], self._gm) - floor
-            if g1 >= 0.0 and orbit.energy(*y1[state.R], *y1[state.V], self._gm) < 0.0:
-                g0 = orbit.perigee_radius(*y0[state.R], *y0[state.V], self._gm) - floor
+            g1 = orbit.perigee_radius(*s1_, self._gm) - floor
+            if g1 >= 0.0 and orbit.energy(*s1_, self._gm) < 0.0:
+                g0 = orbit.perigee_radius(*s0_, self._gm) - floor
                 f = 0.0 if g0 >= 0.0 else (-g0) / (g1 - g0)
                 yi = y0 + f * (y1 - y0)
                 self._inserted = True
@@ -837,26 +826,19 @@ class RigidLauncher(MissionCommands):
 
     def _reference_direction(self) -> np.ndarray:
         """The pitch program's direction (guidance.py) at the current place."""
-        r = self._y[state.R]
-        up = r / float(vec.norm(r))
-        angle = self._program.angle_deg(self._alt())
-        return np.asarray(guidance.thrust_direction(tuple(up), self._init.heading_deg, angle,
-                                                    tuple(self._axis)))
+        return np.asarray(self._reference_tuple())
+
+    def _reference_tuple(self) -> tuple[float, float, float]:
+        x, y, z = self._y[state.R].tolist()
+        r = math.sqrt(x * x + y * y + z * z)
+        angle = self._program.angle_deg(r - self._radius)
+        return guidance.thrust_direction((x / r, y / r, z / r), self._init.heading_deg, angle,
+                                         self._axis_tuple)
 
     def _lat_lon(self) -> tuple[float, float]:
         fixed = self._orient.fixed_to_frame_at(self._t).T @ self._y[state.R]
         return (math.degrees(math.atan2(fixed[2], math.hypot(fixed[0], fixed[1]))),
                 math.degrees(math.atan2(fixed[1], fixed[0])))
-
-
-@dataclass(frozen=True)
-class _Evaluation:
-    props: MassProperties
-    gravity: np.ndarray
-    force: np.ndarray          # every effector, body axes
-    torque: np.ndarray         # about the centre of mass, body axes
-    flow: float                # propellant flow of the active stage
-    rotation: np.ndarray       # body -> simulator at this state
 
 
 def _radial_speed(y: np.ndarray) -> float:
