@@ -19,6 +19,7 @@
  *   F  time proto_format_float on the four floats W writes (no sink)
  */
 #include <avr/io.h>
+#include <math.h>
 #include <stdbool.h>
 #include <stdint.h>
 
@@ -127,6 +128,13 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         feed_runs(text, n);
         uart_put(0);
         break;
+    case 'C':
+        /* proto_feed_run with no field converted: only checked */
+        proto_set_data_fields(&s_parser, 0u);
+        uart_put('S');
+        feed_runs(text, n);
+        uart_put(0);
+        break;
     case 'I':
         feed_all(text, n);
         s_guidance = guidance_params_from_init(
@@ -160,6 +168,17 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         s_sink = proto_format_float(digits, 0.15185231f);
         s_sink = proto_format_float(digits, 0.98445272f);
         s_sink = proto_format_float(digits, -0.08828195f);
+        uart_put(0);
+        break;
+    }
+    case 'T': {
+        /* the pitch program's trigonometry: sinf and cosf of one angle */
+        volatile float angle = 0.7f;
+        volatile float out;
+        uart_put('S');
+        out = sinf(angle);
+        out = cosf(angle);
+        (void)out;
         uart_put(0);
         break;
     }

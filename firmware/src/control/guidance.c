@@ -2,12 +2,18 @@
 
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #define GUIDANCE_DEG (3.14159265358979f / 180.0f)
 /* Moon2.0's spin-axis tilt (reference: cos e = 0.9175). */
 #define GUIDANCE_MOON2_COS_E 0.9175f
 /* A position shorter than this is no position. */
 #define GUIDANCE_MIN_RADIUS_M 1.0f
+/* 1: the direction in fewer float operations (direction_fast); 0: only the
+ * general construction, the smaller image (the 168's). */
+#ifndef GUIDANCE_WITH_FAST_DIRECTION
+#define GUIDANCE_WITH_FAST_DIRECTION 1
+#endif
 
 void guidance_moon2_spin_axis(vec3 *out)
 {
@@ -84,11 +90,78 @@ __attribute__((noinline)) bool guidance_local_axes(const guidance_params *g, con
     return true;
 }
 
+#if GUIDANCE_WITH_FAST_DIRECTION
+/* True when v is neither infinite nor NaN: a test of its exponent bits,
+ * no library compare. */
+static bool finite_bits(float v)
+{
+    uint32_t bits;
+    memcpy(&bits, &v, sizeof bits);
+    return (bits & 0x7f800000u) != 0x7f800000u;
+}
+
+/* The same direction as the construction below (guidance_local_axes, then
+ * up and toward combined and normalised), in fewer float operations: about
+ * 30 multiplies, two square roots and two divides where that took 46, three
+ * and four (docs/protocol.md, "Line rate"). With r = -to_centre, u = r/|r|
+ * and e' = axis x u (east, unnormalised):
+ *   north = u x e' / |e'|, east = e' / |e'|,
+ *   dir = cos(pitch) u + sin(pitch)/|e'| (cos h (u x e') + sin h e').
+ * up and toward are orthonormal, so dir is a unit vector to float rounding
+ * and is not normalised again. Near a pole (|e'| < 1e-6) east is the
+ * fallback's, as below. */
+static bool direction_fast(const guidance_params *g, const vec3 *to_centre, float alt_m,
+                           vec3 *out)
+{
+    const float rx = -to_centre->c[0], ry = -to_centre->c[1], rz = -to_centre->c[2];
+    const float rr = rx * rx + ry * ry + rz * rz;
+    /* |r| >= 1 m and finite (a NaN fails the first test) */
+    if (!(rr >= GUIDANCE_MIN_RADIUS_M * GUIDANCE_MIN_RADIUS_M) || !finite_bits(rr)) {
+        return false;
+    }
+    const float inv_r = 1.0f / sqrtf(rr);
+    const float ux = rx * inv_r, uy = ry * inv_r, uz = rz * inv_r;
+    const float *a = g->spin_axis.c;
+    const float ex = a[1] * uz - a[2] * uy;
+    const float ey = a[2] * ux - a[0] * uz;
+    const float ez = a[0] * uy - a[1] * ux;
+    const float ee = ex * ex + ey * ey + ez * ez;
+    if (!(ee >= 1e-12f)) {
+        return false; /* at a pole: the caller takes the general construction */
+    }
+    const float inv_e = 1.0f / sqrtf(ee);
+    const float nx = uy * ez - uz * ey;
+    const float ny = uz * ex - ux * ez;
+    const float nz = ux * ey - uy * ex;
+    const float ch = g->cos_heading, sh = g->sin_heading;
+    const float pitch = guidance_pitch_angle(g, alt_m);
+    const float cp = cosf(pitch);
+    const float sp = sinf(pitch);
+    const float k = sp * inv_e;
+    const float dx = cp * ux + k * (ch * nx + sh * ex);
+    const float dy = cp * uy + k * (ch * ny + sh * ey);
+    const float dz = cp * uz + k * (ch * nz + sh * ez);
+    if (!finite_bits(dx) || !finite_bits(dy) || !finite_bits(dz)) {
+        return false; /* a NaN heading or pitch from the INIT */
+    }
+    vec3_set(out, dx, dy, dz);
+    return true;
+}
+#endif
+
 bool guidance_direction(const guidance_params *g, const vec3 *to_centre, float alt_m,
                         vec3 *out)
 {
     vec3 up, toward, dir;
-    if (!isfinite(alt_m) || !guidance_local_axes(g, to_centre, &up, &toward)) {
+    if (!isfinite(alt_m)) {
+        return false;
+    }
+#if GUIDANCE_WITH_FAST_DIRECTION
+    if (direction_fast(g, to_centre, alt_m, out)) {
+        return true;
+    }
+#endif
+    if (!guidance_local_axes(g, to_centre, &up, &toward)) {
         return false;
     }
     const float pitch = guidance_pitch_angle(g, alt_m);
