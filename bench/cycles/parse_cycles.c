@@ -11,8 +11,10 @@
  *   E  an empty loop over the bytes (the loop's own cost, to subtract)
  *   A  proto_feed over the bytes, every DATA field converted
  *   G  proto_feed with the guidance's field mask (M, Mt, Mf, eX, eY, eZ, eA)
- *   R  proto_feed_run in pieces of up to 64 bytes, the guidance's mask (as
- *      the shell's main loop feeds it from the RX ring)
+ *   R  proto_feed_run in pieces of up to 64 bytes, the guidance's mask and
+ *      the shell's quiet fields (as its main loop feeds it from the RX ring)
+ *   C  proto_feed_run in pieces of up to 64 bytes, no field converted
+ *   T  sinf and cosf of one angle
  *   I  parse an INIT untimed and keep its guidance parameters
  *   D  parse a DATA untimed, then time guidance_direction
  *   W  parse a DATA untimed, then time proto_write_ctrl into RAM
@@ -124,6 +126,7 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         break;
     case 'R':
         set_guidance_fields();
+        proto_set_quiet_fields(&s_parser, 1u, 10u); /* as the shell: events at T and eA on */
         uart_put('S');
         feed_runs(text, n);
         uart_put(0);

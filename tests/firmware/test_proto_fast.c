@@ -204,12 +204,106 @@ static void test_mutations_agree(void **state)
     }
 }
 
+/* proto_feed_run with quiet fields (proto_set_quiet_fields) against
+ * proto_feed: the same events but the FIELD events of the quiet DATA
+ * fields, and at the byte where a run ended the same state. */
+static void run_quiet(const uint8_t *text, size_t len, uint32_t mask, uint8_t first,
+                      uint8_t last)
+{
+    proto_parser fast, run;
+    proto_init_parser(&fast);
+    proto_init_parser(&run);
+    proto_set_data_fields(&fast, mask);
+    proto_set_data_fields(&run, mask);
+    proto_set_quiet_fields(&run, first, last);
+    size_t run_end = 0;
+    proto_event run_event = PROTO_EV_NONE;
+    for (size_t i = 0; i < len; i++) {
+        if (i == run_end) {
+            size_t chunk = 1u + next_random(&s_chunk_seed) % 64u;
+            if (chunk > len - i) {
+                chunk = len - i;
+            }
+            const uint8_t used = proto_feed_run(&run, text + i, (uint8_t)chunk, &run_event);
+            assert_true(used >= 1u && used <= chunk);
+            assert_true(run_event != PROTO_EV_NONE || used == chunk);
+            run_end = i + used;
+        }
+        proto_event ef = proto_feed(&fast, text[i]);
+        if (ef == PROTO_EV_FIELD && fast.block == PROTO_BLOCK_DATA && fast.field_done >= first &&
+            fast.field_done <= last) {
+            ef = PROTO_EV_NONE; /* quiet: proto_feed_run goes on */
+        }
+        if (i + 1u == run_end) {
+            if (ef != run_event) {
+                fail_msg("byte %zu: quiet proto_feed_run ended on event %d, proto_feed gave %d",
+                         i, run_event, ef);
+            }
+            expect_same_run(&run, &fast, i);
+            if (ef == PROTO_EV_FIELD || ef == PROTO_EV_BLOCK) {
+                assert_int_equal(run.field_done, fast.field_done);
+            }
+        } else if (ef != PROTO_EV_NONE) {
+            fail_msg("byte %zu: event %d inside a quiet run of proto_feed_run", i, ef);
+        }
+    }
+}
+
+/* The samples and mutations of them, with quiet ranges: none, the shell's
+ * (1 to eA - 1), every field, and random ones. */
+static void test_quiet_fields_agree(void **state)
+{
+    (void)state;
+    static const char k_alphabet[] = "0123456789.eE+-, \t;\nNaD";
+    static const uint8_t k_ranges[][2] = {{0xFFu, 0u}, {1u, PROTO_DATA_EA - 1u}, {0u, 0xFFu}};
+    uint32_t seed = 77u;
+    for (size_t s = 0; s < sizeof k_data_samples / sizeof k_data_samples[0]; s++) {
+        for (size_t r = 0; r < 3; r++) {
+            run_quiet((const uint8_t *)k_data_samples[s], strlen(k_data_samples[s]) + 1u,
+                      PROTO_FIELD(PROTO_DATA_M) | PROTO_FIELD(PROTO_DATA_EA), k_ranges[r][0],
+                      k_ranges[r][1]);
+        }
+    }
+    for (int round = 0; round < 20000; round++) {
+        uint8_t text[1600];
+        size_t len = 0;
+        const int blocks = 1 + (int)(next_random(&seed) % 3u);
+        for (int b = 0; b < blocks; b++) {
+            const char *src = k_data_samples[next_random(&seed) %
+                                             (sizeof k_data_samples / sizeof k_data_samples[0])];
+            const size_t n = strlen(src);
+            for (size_t i = 0; i < n && len < sizeof text - 4; i++) {
+                const uint32_t r = next_random(&seed) % 400u;
+                const uint8_t other = (uint8_t)k_alphabet[next_random(&seed) % (sizeof k_alphabet - 1)];
+                if (r == 0) {
+                    continue;
+                }
+                if (r == 1) {
+                    text[len++] = other;
+                }
+                text[len++] = r == 2 ? other : (uint8_t)src[i];
+            }
+            text[len++] = (next_random(&seed) & 1u) ? '\0' : '\n';
+        }
+        const uint32_t mask = (next_random(&seed) & 1u) ? PROTO_DATA_ALL
+                                                        : (next_random(&seed) & PROTO_DATA_ALL);
+        const size_t pick = next_random(&seed) % 4u;
+        uint8_t first = (uint8_t)(next_random(&seed) % 24u), last = (uint8_t)(next_random(&seed) % 24u);
+        if (pick < 3u) {
+            first = k_ranges[pick][0];
+            last = k_ranges[pick][1];
+        }
+        run_quiet(text, len, mask, first, last);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_samples_agree),
         cmocka_unit_test(test_too_long_inside_a_digit_run_agrees),
         cmocka_unit_test(test_mutations_agree),
+        cmocka_unit_test(test_quiet_fields_agree),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -586,6 +586,11 @@ void app_init(void)
     s_app.pad_to_512 = pad || APP_PAD_TO_512;
     proto_init_parser(&s_app.parser);
     proto_set_data_fields(&s_app.parser, law_data_fields());
+    /* the shell acts on the end of DATA's T (field 0) and of the fields from
+     * the law's last on: the others need not come back as events */
+    if (APP_WITH_RUNS) {
+        proto_set_quiet_fields(&s_app.parser, 1u, (uint8_t)(law_last_data_field() - 1u));
+    }
     law_reset();
     app_write_actuators();
     app_probe_sensors();

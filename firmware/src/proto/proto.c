@@ -85,6 +85,8 @@ void proto_init_parser(proto_parser *p)
     memset(p, 0, sizeof *p);
     p->state = ST_SEEK;
     p->data_fields = PROTO_DATA_ALL;
+    p->quiet_first = 0xFFu;
+    p->quiet_last = 0u;
 }
 
 void proto_set_data_fields(proto_parser *p, uint32_t mask)
@@ -573,6 +575,7 @@ proto_event proto_feed(proto_parser *p, uint8_t byte)
     return seek(p, byte);
 }
 
+#if !PROTO_WITH_FAST_FIELDS
 /* Digits from bytes[i] on, as feed_fast() would take them one by one in a
  * checked, integer or fraction field; returns the index of the first byte
  * it did not take. Bounded by n and by the block's length limit (each byte
@@ -611,6 +614,150 @@ static uint8_t digit_run(proto_parser *p, const uint8_t *bytes, uint8_t i, uint8
     return i;
 }
 
+#endif
+
+#if PROTO_WITH_FAST_FIELDS
+/* A number field from bytes[i] on, as feed_fast() would take it byte by
+ * byte: the spaces before the number, its sign, its digits (into the
+ * mantissa when the field is converted), its dot, its exponent. The
+ * number's state stays in registers; the loop stops at the first byte
+ * feed_fast() would not take without an event (the comma after the number,
+ * or anything for the grammar). Bounded by n and by the block's length
+ * limit (each byte of the fast path needs length < PROTO_BLOCK_MAX - 1
+ * before it), as digit_run(). Byte by byte through proto_feed() the bytes
+ * that are not digits took about 200 cycles each. */
+__attribute__((noinline)) static uint8_t field_run(proto_parser *p, const uint8_t *bytes,
+                                                  uint8_t i, uint8_t n, proto_event *event)
+{
+    const uint16_t room = (uint16_t)(PROTO_BLOCK_MAX - 1u - p->length);
+    const uint8_t end = (uint16_t)(n - i) > room ? (uint8_t)(i + room) : n;
+    uint8_t start = i;
+    bool convert = p->convert;
+    uint8_t fast = p->fast;
+    uint8_t stage = p->num.stage;
+    uint8_t flags = p->num.flags;
+    int16_t exp_value = p->num.exp_value;
+    uint32_t mantissa = p->num.mantissa;
+    int16_t exp10 = p->num.exp10;
+    *event = PROTO_EV_NONE;
+    while (i < end) {
+        if (fast == FAST_CHECK) {
+            /* most bytes of a checked field: a tight loop over its digits */
+            while ((uint8_t)(bytes[i] - '0') < 10u) {
+                if (++i >= end) {
+                    break;
+                }
+            }
+            if (i >= end) {
+                break;
+            }
+        }
+        const uint8_t c = bytes[i];
+        const uint8_t digit = (uint8_t)(c - '0');
+        if (c == ',') {
+            /* the end of a complete number of a DATA, as fast_comma() takes it */
+            if (!(fast == FAST_CHECK || fast == FAST_INT || fast == FAST_FRAC ||
+                  (fast == FAST_EXP && stage == NS_EXP_DIGITS)) ||
+                p->block != PROTO_BLOCK_DATA || p->field >= PROTO_DATA_FIELDS) {
+                break;
+            }
+            p->fast = fast;
+            p->num.stage = stage;
+            p->num.flags = flags;
+            p->num.exp_value = exp_value;
+            p->num.mantissa = mantissa;
+            p->num.exp10 = exp10;
+            p->length = (uint16_t)(p->length + (uint8_t)(i - start));
+            (void)fast_comma(p);
+            start = ++i;
+            const uint8_t done = p->field_done;
+            if (done < p->quiet_first || done > p->quiet_last) {
+                *event = PROTO_EV_FIELD;
+                return i;
+            }
+            /* a quiet field: on into the next one (fast_comma reset it) */
+            convert = p->convert;
+            fast = FAST_LEAD;
+            stage = p->num.stage;
+            flags = p->num.flags;
+            exp_value = p->num.exp_value;
+            mantissa = p->num.mantissa;
+            exp10 = p->num.exp10;
+            continue;
+        }
+        if (fast == FAST_CHECK) {
+            if (c == '.' && stage == NS_INT) {
+                stage = NS_FRAC;
+            } else if (c == 'e' || c == 'E') {
+                stage = NS_EXP;
+                fast = FAST_EXP;
+            } else {
+                break;
+            }
+        } else if (fast == FAST_INT || fast == FAST_FRAC) {
+            if (digit < 10u) {
+                /* proto_num_take_digit on locals: no library multiply */
+                if (mantissa < NUM_MANTISSA_LIMIT) {
+                    mantissa = (mantissa << 3) + (mantissa << 1) + digit;
+                    if (fast == FAST_FRAC) {
+                        exp10--;
+                    }
+                } else if (fast == FAST_INT) {
+                    exp10++;
+                }
+            } else if (c == '.' && stage == NS_INT) {
+                stage = NS_FRAC;
+                fast = FAST_FRAC;
+            } else if (c == 'e' || c == 'E') {
+                stage = NS_EXP;
+                fast = FAST_EXP;
+            } else {
+                break;
+            }
+        } else if (fast == FAST_EXP) {
+            if (digit < 10u) {
+                flags |= NUM_F_EXP_DIGITS;
+                if (exp_value < NUM_EXP_LIMIT) {
+                    exp_value = (int16_t)(exp_value * 10 + digit);
+                }
+                stage = NS_EXP_DIGITS;
+            } else if ((c == '-' || c == '+') && stage == NS_EXP) {
+                if (c == '-') {
+                    flags |= NUM_F_EXP_NEG;
+                }
+                stage = NS_EXP_SIGNED;
+            } else {
+                break;
+            }
+        } else if (digit < 10u) {
+            /* FAST_LEAD or FAST_SIGNED: the number's first digit */
+            stage = NS_INT;
+            flags |= NUM_F_DIGITS | NUM_F_CHARS;
+            mantissa = digit;
+            fast = convert ? FAST_INT : FAST_CHECK;
+        } else if (fast == FAST_LEAD && c == ' ') {
+            /* a space before the number */
+        } else if (fast == FAST_LEAD && (c == '-' || c == '+')) {
+            flags |= c == '-' ? NUM_F_CHARS | NUM_F_NEG : NUM_F_CHARS;
+            stage = NS_SIGNED;
+            fast = FAST_SIGNED;
+        } else {
+            break;
+        }
+        i++;
+    }
+    p->fast = fast;
+    p->num.stage = stage;
+    p->num.flags = flags;
+    p->num.exp_value = exp_value;
+    p->num.mantissa = mantissa;
+    p->num.exp10 = exp10;
+    p->length = (uint16_t)(p->length + (uint8_t)(i - start));
+    return i;
+}
+
+#endif
+
 /* Text between blocks from bytes[i] on, as seek() would take it byte by
  * byte, up to the next comma or terminator (which seek() must see): only
  * the last four bytes stay in the window. Returns the index it stopped at.
@@ -642,6 +789,19 @@ uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_e
             }
         }
         const uint8_t fast = p->fast;
+#if PROTO_WITH_FAST_FIELDS
+        if (PROTO_WITH_FAST_PATH && fast != FAST_OFF && p->length < PROTO_BLOCK_MAX - 1u) {
+            proto_event ev;
+            i = field_run(p, bytes, i, n, &ev);
+            if (ev != PROTO_EV_NONE) {
+                *event = ev;
+                return i;
+            }
+            if (i >= n) {
+                break;
+            }
+        }
+#else
         if (PROTO_WITH_FAST_PATH &&
             (fast == FAST_CHECK || fast == FAST_INT || fast == FAST_FRAC) &&
             p->length < PROTO_BLOCK_MAX - 1u) {
@@ -650,7 +810,12 @@ uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_e
                 break;
             }
         }
+#endif
         const proto_event ev = proto_feed(p, bytes[i++]);
+        if (ev == PROTO_EV_FIELD && p->block == PROTO_BLOCK_DATA &&
+            p->field_done >= p->quiet_first && p->field_done <= p->quiet_last) {
+            continue; /* a quiet field */
+        }
         if (ev != PROTO_EV_NONE) {
             *event = ev;
             return i;

@@ -135,6 +135,7 @@ typedef struct {
     bool plain_number;      /* the field is a number, neither stamp nor date */
     uint16_t length;        /* bytes in the current block */
     uint32_t data_fields;   /* DATA fields converted to float (PROTO_FIELD bits) */
+    uint8_t quiet_first, quiet_last; /* DATA fields whose end proto_feed_run does not report */
     uint32_t fields_left;   /* data_fields of this block, from the current field on */
     bool convert;           /* the current field is converted */
     proto_num num;
@@ -172,6 +173,16 @@ uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_e
 #define PROTO_FIELD(index) ((uint32_t)1u << (index))
 #define PROTO_DATA_ALL (PROTO_FIELD(PROTO_DATA_FIELDS) - 1u)
 void proto_set_data_fields(proto_parser *p, uint32_t mask);
+/* DATA fields quiet_first..quiet_last (PROTO_DATA_* indices) end without a
+ * PROTO_EV_FIELD from proto_feed_run(): it goes on into the next field in
+ * the same run (proto_feed() still reports every field). For a shell that
+ * acts on a few fields only: each event returned costs it about 150 cycles.
+ * proto_init_parser() sets none (first > last). */
+static inline void proto_set_quiet_fields(proto_parser *p, uint8_t first, uint8_t last)
+{
+    p->quiet_first = first;
+    p->quiet_last = last;
+}
 /* Gives up the block being read (counted in blocks_skipped, not as an
  * error): its remaining bytes are skipped like any text between blocks and
  * the parser resynchronises at the next header. For a shell that is too far
