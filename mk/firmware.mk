@@ -8,7 +8,9 @@ FW_CORE_SRCS := $(wildcard $(FW)/src/app/*.c $(FW)/src/proto/*.c \
                   $(FW)/src/drivers/*.c) \
                 $(filter-out $(FW_LAWS),$(wildcard $(FW)/src/control/*.c)) \
                 $(FW)/src/control/law_$(APP).c $(FW)/src/hal/ring.c
-APP_DEFS_guidance :=
+# The guidance prepares the position's half of its law early (app.c), but
+# on the 168, which has neither the flash nor the line-rate code for it.
+APP_DEFS_guidance := $(if $(filter atmega168,$(MCU)),,-DAPP_WITH_LAW_PREPARE=1)
 APP_DEFS_launcher := -DAPP_WITH_DIAG=0 -DAPP_WITH_ACTS=0 -DAPP_WITH_COILS=0 -DAPP_WITH_PAD=0 \
                      -DPROTO_WITH_CTRL=0 -DPROTO_WITH_DIAG=0 -DPROTO_WITH_ACTS=0 \
                      -DITG3200_WITH_TEMPERATURE=0
@@ -35,7 +37,7 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # without it, as before). The 168 launcher has no early reply to split.
 AVR_DEFS_LINE_RATE_OFF := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROTO_WITH_FAST_FORMAT=0 \
                           -DAPP_WITH_BUSY_SKIP=0 -DAPP_WITH_RUNS=0 -DAPP_WITH_FAST_SEND=0 \
-                          -DPROTO_WITH_SKIP=0
+                          -DPROTO_WITH_SKIP=0 -DPROTO_WITH_QUIET=0
 AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0 -DGUIDANCE_WITH_FAST_DIRECTION=0
 AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 # The satellite takes one DATA a second: none of the line-rate code.
@@ -240,7 +242,8 @@ FORCE:
 # The parser, the CTRL writer and the guidance on a bare ATmega328P under the
 # simavr board, built with the firmware's own flags.
 CYCLES_ELF := $(BUILD)/bench/parse_cycles.elf
-CYCLES_SRCS := bench/cycles/parse_cycles.c $(PROTO_SRCS) $(CONTROL_SRCS)
+CYCLES_SRCS := bench/cycles/parse_cycles.c $(PROTO_SRCS) $(CONTROL_SRCS) \
+               $(FW)/src/control/law_guidance.c $(FW)/src/app/mission.c
 CYCLES_OBJS := $(patsubst %.c,$(BUILD)/bench/obj/%.o,$(CYCLES_SRCS))
 CYCLES_CFLAGS := $(subst -mmcu=$(MCU),-mmcu=atmega328p,$(AVR_CFLAGS))
 $(BUILD)/bench/obj/%.o: %.c $(FW_HDRS) mk/firmware.mk

@@ -17,6 +17,10 @@
  *   T  sinf and cosf of one angle
  *   I  parse an INIT untimed and keep its guidance parameters
  *   D  parse a DATA untimed, then time guidance_direction
+ *   P  parse a DATA untimed, then time guidance_prepare (the position's part)
+ *   Q  parse and prepare untimed, then time guidance_direction_prepared
+ *   L  parse a DATA untimed, then time the guidance law's law_compute
+ *   M  the same after law_prepare (untimed): law_compute's rest
  *   W  parse a DATA untimed, then time proto_write_ctrl into RAM
  *   F  time proto_format_float on the four floats W writes (no sink)
  */
@@ -26,6 +30,7 @@
 #include <stdint.h>
 
 #include "control/guidance.h"
+#include "control/law.h"
 #include "proto/proto.h"
 
 #define CYCLES_BUF 600u
@@ -35,6 +40,9 @@ static uint8_t s_out[PROTO_BLOCK_MAX];
 static uint16_t s_out_len;
 static proto_parser s_parser;
 static guidance_params s_guidance;
+static guidance_prepared s_prepared;
+static proto_init s_init;
+static law_ctrl s_ctrl;
 static volatile uint8_t s_sink;
 
 static void uart_put(uint8_t byte)
@@ -140,6 +148,7 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         break;
     case 'I':
         feed_all(text, n);
+        s_init = s_parser.msg.init;
         s_guidance = guidance_params_from_init(
             s_parser.msg.init.f[PROTO_INIT_ALT], s_parser.msg.init.f[PROTO_INIT_START_ALT],
             s_parser.msg.init.f[PROTO_INIT_END_ALT], s_parser.msg.init.f[PROTO_INIT_START_ANGLE],
@@ -154,6 +163,44 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
             uart_put('S');
             (void)guidance_direction(&s_guidance, &centre, f[PROTO_DATA_EA], &dir);
         }
+        uart_put(0);
+        break;
+    case 'P':
+        feed_all(text, n);
+        {
+            const vec3 centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+            uart_put('S');
+            (void)guidance_prepare(&s_guidance, &centre, &s_prepared);
+        }
+        uart_put(0);
+        break;
+    case 'Q':
+        feed_all(text, n);
+        {
+            const vec3 centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+            (void)guidance_prepare(&s_guidance, &centre, &s_prepared);
+            uart_put('S');
+            (void)guidance_direction_prepared(&s_guidance, &s_prepared, &centre,
+                                              f[PROTO_DATA_EA], &dir);
+        }
+        uart_put(0);
+        break;
+    case 'L':
+        /* the guidance law's whole reply (law_compute: the masses' mission
+         * and the direction), unprepared, then prepared at eZ */
+        feed_all(text, n);
+        law_on_init(&s_init);
+        law_accept(f, &s_ctrl);
+        uart_put('S');
+        law_compute(f, &s_ctrl);
+        uart_put(0);
+        break;
+    case 'M':
+        feed_all(text, n);
+        law_on_init(&s_init);
+        law_prepare(f);
+        uart_put('S');
+        law_compute(f, &s_ctrl);
         uart_put(0);
         break;
     case 'W':

@@ -139,6 +139,36 @@ static void test_full_ring_drops_to_the_terminator(void **state)
     assert_int_equal(f.counters.rx_overruns, 2);
 }
 
+/* The terminator itself finds the ring still full: it is lost with its
+ * block, and the next block is not; the parser drops the lost block at the
+ * next header (a letter where a number should be) and reads that block. */
+static void test_terminator_into_a_full_ring_keeps_the_next_block(void **state)
+{
+    (void)state;
+    rx_fixture f;
+    rx_reset(&f);
+    static const char k_head[] = "DATA, 0.05, 34.7, 34.7";
+    const size_t head = sizeof k_head - 1u;
+    for (size_t i = 0; i < head; i++) {
+        rx_byte(&f, 0u, (uint8_t)k_head[i]);
+    }
+    for (size_t i = head; i < BOARD_UART_RX_RING - 1u; i++) {
+        rx_byte(&f, 0u, '1'); /* the same number grows until the ring is full */
+    }
+    rx_byte(&f, 0u, '2');  /* no room: lost */
+    rx_byte(&f, 0u, '\0'); /* its terminator, still no room: lost too */
+    assert_int_equal(f.counters.rx_overruns, 2);
+    proto_parser p;
+    proto_init_parser(&p);
+    parse_tally t = { 0, 0 };
+    rx_parse(&f, &p, &t); /* the lost block, drained: nothing ends it yet */
+    assert_int_equal(t.data_blocks, 0);
+    rx_block(&f, &p, &t, k_data_doc, SIZE_MAX, 0u); /* the next DATA, whole */
+    assert_int_equal(t.data_blocks, 1);
+    assert_int_equal(t.dropped, 1);
+    assert_int_equal(f.counters.rx_overruns, 2);
+}
+
 static void test_counters_saturate(void **state)
 {
     (void)state;
@@ -233,6 +263,7 @@ int main(void)
         cmocka_unit_test(test_framing_error_drops_the_byte),
         cmocka_unit_test(test_data_overrun_counts_and_keeps_the_byte),
         cmocka_unit_test(test_full_ring_drops_to_the_terminator),
+        cmocka_unit_test(test_terminator_into_a_full_ring_keeps_the_next_block),
         cmocka_unit_test(test_counters_saturate),
         cmocka_unit_test(test_clean_data_is_parsed),
 #if BOARD_UART_PARITY_EVEN

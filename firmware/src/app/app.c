@@ -74,6 +74,15 @@
  * by the terminator is done then: the CTRL is then sent as it is formatted,
  * later, but no block is lost. */
 #define APP_LAW_CYCLES 20000u
+#define APP_LAW_REST_CYCLES 9000u  /* law_compute after law_prepare: 8.1k */
+/* 1: the law has a part it works out early (law_prepare, at the end of
+ * field law_prepare_field(): the guidance's position geometry), when the RX
+ * ring can wait APP_PREPARE_CYCLES for it; law_compute then does the rest.
+ * The cycles are the 328P's (bench/bench_cycles.py), rounded up. */
+#ifndef APP_WITH_LAW_PREPARE
+#define APP_WITH_LAW_PREPARE 0
+#endif
+#define APP_PREPARE_CYCLES 10000u  /* the guidance's law_prepare: 7.5k */
 #define APP_WRITE_CYCLES 15000u
 /* 0: the reply in one part, as before the line-rate work: law and CTRL at
  * the law's last field when the ring can wait APP_REPLY_CYCLES for both,
@@ -125,6 +134,9 @@ typedef struct {
 typedef struct {
     bool staged;                    /* its bytes wait uncommitted in the TX ring */
     bool computed;
+#if APP_WITH_LAW_PREPARE
+    bool prepared;                  /* law_prepare ran for this block */
+#endif
 #if APP_WITH_SPLIT_REPLY
     bool unstageable;               /* the TX ring had no room for it: sent at the end */
 #endif
@@ -381,7 +393,12 @@ static void app_early_reply(void)
     }
 #if APP_WITH_SPLIT_REPLY
     if (!r->computed) {
-        if (!hal_uart_rx_can_wait(APP_LAW_CYCLES)) {
+#if APP_WITH_LAW_PREPARE
+        const uint16_t law_cycles = r->prepared ? APP_LAW_REST_CYCLES : APP_LAW_CYCLES;
+#else
+        const uint16_t law_cycles = APP_LAW_CYCLES;
+#endif
+        if (!hal_uart_rx_can_wait(law_cycles)) {
             return;
         }
         app_compute_reply();
@@ -534,6 +551,9 @@ static void app_handle_event(proto_event event)
             if (s_app.parser.field_done == 0) {
                 s_app.reply.staged = false;
                 s_app.reply.computed = false;
+#if APP_WITH_LAW_PREPARE
+                s_app.reply.prepared = false;
+#endif
 #if APP_WITH_SPLIT_REPLY
                 s_app.reply.unstageable = false;
 #endif
@@ -542,9 +562,19 @@ static void app_handle_event(proto_event event)
                     proto_skip_block(&s_app.parser);
                 }
 #endif
-            } else if (APP_WITH_EARLY_REPLY &&
-                       s_app.parser.field_done >= law_last_data_field()) {
-                app_early_reply();
+            } else {
+#if APP_WITH_LAW_PREPARE
+                /* the law's first part, at the first field from its
+                 * prepare field on where the RX ring can wait for it */
+                if (s_app.parser.field_done >= law_prepare_field() && !s_app.reply.prepared &&
+                    !s_app.reply.computed && hal_uart_rx_can_wait(APP_PREPARE_CYCLES)) {
+                    law_prepare(s_app.parser.msg.data.f);
+                    s_app.reply.prepared = true;
+                }
+#endif
+                if (APP_WITH_EARLY_REPLY && s_app.parser.field_done >= law_last_data_field()) {
+                    app_early_reply();
+                }
             }
         }
         break;
@@ -586,10 +616,17 @@ void app_init(void)
     s_app.pad_to_512 = pad || APP_PAD_TO_512;
     proto_init_parser(&s_app.parser);
     proto_set_data_fields(&s_app.parser, law_data_fields());
-    /* the shell acts on the end of DATA's T (field 0) and of the fields from
-     * the law's last on: the others need not come back as events */
+    /* the shell acts on the end of DATA's T (field 0), of the law's prepare
+     * field and of the fields from the law's last on: the others need not
+     * come back as events */
     if (APP_WITH_RUNS) {
-        proto_set_quiet_fields(&s_app.parser, 1u, (uint8_t)(law_last_data_field() - 1u));
+        uint8_t loud = law_last_data_field();
+#if APP_WITH_LAW_PREPARE
+        if (law_prepare_field() < loud) {
+            loud = law_prepare_field();
+        }
+#endif
+        proto_set_quiet_fields(&s_app.parser, 1u, (uint8_t)(loud - 1u));
     }
     law_reset();
     app_write_actuators();

@@ -9,11 +9,6 @@
 #define GUIDANCE_MOON2_COS_E 0.9175f
 /* A position shorter than this is no position. */
 #define GUIDANCE_MIN_RADIUS_M 1.0f
-/* 1: the direction in fewer float operations (direction_fast); 0: only the
- * general construction, the smaller image (the 168's). */
-#ifndef GUIDANCE_WITH_FAST_DIRECTION
-#define GUIDANCE_WITH_FAST_DIRECTION 1
-#endif
 
 void guidance_moon2_spin_axis(vec3 *out)
 {
@@ -108,11 +103,12 @@ static bool finite_bits(float v)
  *   north = u x e' / |e'|, east = e' / |e'|,
  *   dir = cos(pitch) u + sin(pitch)/|e'| (cos h (u x e') + sin h e').
  * up and toward are orthonormal, so dir is a unit vector to float rounding
- * and is not normalised again. Near a pole (|e'| < 1e-6) east is the
- * fallback's, as below. */
-static bool direction_fast(const guidance_params *g, const vec3 *to_centre, float alt_m,
-                           vec3 *out)
+ * and is not normalised again. guidance_prepare() works out what depends on
+ * the position, finish_direction() the rest. Near a pole (|e'| < 1e-6)
+ * east is the general construction's. */
+bool guidance_prepare(const guidance_params *g, const vec3 *to_centre, guidance_prepared *prep)
 {
+    prep->valid = false;
     const float rx = -to_centre->c[0], ry = -to_centre->c[1], rz = -to_centre->c[2];
     const float rr = rx * rx + ry * ry + rz * rz;
     /* |r| >= 1 m and finite (a NaN fails the first test) */
@@ -127,44 +123,85 @@ static bool direction_fast(const guidance_params *g, const vec3 *to_centre, floa
     const float ez = a[0] * uy - a[1] * ux;
     const float ee = ex * ex + ey * ey + ez * ez;
     if (!(ee >= 1e-12f)) {
-        return false; /* at a pole: the caller takes the general construction */
+        return false; /* at a pole: the general construction */
     }
-    const float inv_e = 1.0f / sqrtf(ee);
     const float nx = uy * ez - uz * ey;
     const float ny = uz * ex - ux * ez;
     const float nz = ux * ey - uy * ex;
     const float ch = g->cos_heading, sh = g->sin_heading;
+    prep->to_centre = *to_centre;
+    prep->inv_r = inv_r;
+    prep->inv_e = 1.0f / sqrtf(ee);
+    vec3_set(&prep->t, ch * nx + sh * ex, ch * ny + sh * ey, ch * nz + sh * ez);
+    prep->valid = true;
+    return true;
+}
+
+/* dir = cos(pitch) u + sin(pitch) inv_e t, from a valid preparation. */
+static bool finish_direction(const guidance_params *g, const guidance_prepared *prep,
+                             float alt_m, vec3 *out)
+{
+    const float *c = prep->to_centre.c;
+    const float inv_r = prep->inv_r;
+    const float ux = -c[0] * inv_r, uy = -c[1] * inv_r, uz = -c[2] * inv_r;
     const float pitch = guidance_pitch_angle(g, alt_m);
     const float cp = cosf(pitch);
     const float sp = sinf(pitch);
-    const float k = sp * inv_e;
-    const float dx = cp * ux + k * (ch * nx + sh * ex);
-    const float dy = cp * uy + k * (ch * ny + sh * ey);
-    const float dz = cp * uz + k * (ch * nz + sh * ez);
+    const float k = sp * prep->inv_e;
+    const float dx = cp * ux + k * prep->t.c[0];
+    const float dy = cp * uy + k * prep->t.c[1];
+    const float dz = cp * uz + k * prep->t.c[2];
     if (!finite_bits(dx) || !finite_bits(dy) || !finite_bits(dz)) {
         return false; /* a NaN heading or pitch from the INIT */
     }
     vec3_set(out, dx, dy, dz);
     return true;
 }
-#endif
 
-bool guidance_direction(const guidance_params *g, const vec3 *to_centre, float alt_m,
-                        vec3 *out)
+static bool general_direction(const guidance_params *g, const vec3 *to_centre, float alt_m,
+                              vec3 *out);
+
+bool guidance_direction_prepared(const guidance_params *g, const guidance_prepared *prep,
+                                 const vec3 *to_centre, float alt_m, vec3 *out)
 {
-    vec3 up, toward, dir;
     if (!isfinite(alt_m)) {
         return false;
     }
-#if GUIDANCE_WITH_FAST_DIRECTION
-    if (direction_fast(g, to_centre, alt_m, out)) {
+    guidance_prepared here;
+    if (!prep->valid || memcmp(&prep->to_centre, to_centre, sizeof *to_centre) != 0) {
+        (void)guidance_prepare(g, to_centre, &here);
+        prep = &here;
+    }
+    if (prep->valid && finish_direction(g, prep, alt_m, out)) {
         return true;
     }
+    return general_direction(g, to_centre, alt_m, out);
+}
 #endif
+
+/* The general construction: local axes, combined, normalised. */
+static bool general_direction(const guidance_params *g, const vec3 *to_centre, float alt_m,
+                              vec3 *out)
+{
+    vec3 up, toward, dir;
     if (!guidance_local_axes(g, to_centre, &up, &toward)) {
         return false;
     }
     const float pitch = guidance_pitch_angle(g, alt_m);
     vec3_combine(&up, cosf(pitch), &toward, sinf(pitch), &dir);
     return vec3_normalize(&dir, 0.5f, out);
+}
+
+bool guidance_direction(const guidance_params *g, const vec3 *to_centre, float alt_m,
+                        vec3 *out)
+{
+#if GUIDANCE_WITH_FAST_DIRECTION
+    const guidance_prepared none = {.valid = false};
+    return guidance_direction_prepared(g, &none, to_centre, alt_m, out);
+#else
+    if (!isfinite(alt_m)) {
+        return false;
+    }
+    return general_direction(g, to_centre, alt_m, out);
+#endif
 }

@@ -44,4 +44,32 @@ bool guidance_local_axes(const guidance_params *g, const vec3 *to_centre, vec3 *
 bool guidance_direction(const guidance_params *g, const vec3 *to_centre, float alt_m,
                         vec3 *out);
 
+/* 1: the direction in fewer float operations, and in two parts (the
+ * geometry of the position, then the pitch); 0: only the general
+ * construction, the smaller image (the 168's). */
+#ifndef GUIDANCE_WITH_FAST_DIRECTION
+#define GUIDANCE_WITH_FAST_DIRECTION 1
+#endif
+
+#if GUIDANCE_WITH_FAST_DIRECTION
+/* The part of the direction that depends on the position only, worked out
+ * as soon as DATA's eX, eY, eZ are in (docs/protocol.md, "Line rate"). */
+typedef struct {
+    vec3 to_centre;   /* the position it was prepared for */
+    float inv_r;      /* 1 / |to_centre| */
+    float inv_e;      /* 1 / |axis x up| */
+    vec3 t;           /* cos h (up x e') + sin h e', e' = axis x up */
+    bool valid;       /* false: nothing prepared, or a position with no east */
+} guidance_prepared;
+
+/* Prepares the position's part; false (and prep->valid false) when the
+ * position is not one (NaN, under 1 m) or lies at a pole. */
+bool guidance_prepare(const guidance_params *g, const vec3 *to_centre, guidance_prepared *prep);
+/* guidance_direction() with the position's part from prep when it was
+ * prepared for this very to_centre (bit for bit), else worked out here: the
+ * same result either way. */
+bool guidance_direction_prepared(const guidance_params *g, const guidance_prepared *prep,
+                                 const vec3 *to_centre, float alt_m, vec3 *out);
+#endif
+
 #endif

@@ -13,7 +13,26 @@ static struct {
     guidance_params guidance;
     mission_state mission;
     vec3 last_direction;
+#if GUIDANCE_WITH_FAST_DIRECTION
+    guidance_prepared prepared; /* the position's part, from law_prepare() */
+#endif
 } s_law;
+
+uint8_t law_prepare_field(void)
+{
+    /* the position's last field: its geometry is half of the law */
+    return GUIDANCE_WITH_FAST_DIRECTION ? PROTO_DATA_EZ : PROTO_DATA_FIELDS;
+}
+
+void law_prepare(const float *f)
+{
+#if GUIDANCE_WITH_FAST_DIRECTION
+    const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+    (void)guidance_prepare(&s_law.guidance, &to_centre, &s_law.prepared);
+#else
+    (void)f;
+#endif
+}
 
 uint8_t law_last_data_field(void)
 {
@@ -38,6 +57,9 @@ void law_reset(void)
     mission_reset(&s_law.mission);
     s_law.guidance = guidance_params_from_init(0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f);
     s_law.last_direction = s_law.guidance.spin_axis;
+#if GUIDANCE_WITH_FAST_DIRECTION
+    s_law.prepared.valid = false;
+#endif
 }
 
 void law_on_init(const proto_init *in)
@@ -47,6 +69,9 @@ void law_on_init(const proto_init *in)
         in->f[PROTO_INIT_START_ANGLE], in->f[PROTO_INIT_END_ANGLE], in->f[PROTO_INIT_HEADING]);
     mission_init(&s_law.mission, in);
     s_law.last_direction = s_law.guidance.spin_axis;
+#if GUIDANCE_WITH_FAST_DIRECTION
+    s_law.prepared.valid = false; /* prepared with the old heading */
+#endif
 }
 
 void law_compute(const float *f, law_ctrl *out)
@@ -58,7 +83,12 @@ void law_compute(const float *f, law_ctrl *out)
     out->rt = cmd.rt;
     const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
     vec3 dir;
+#if GUIDANCE_WITH_FAST_DIRECTION
+    out->held = !guidance_direction_prepared(&s_law.guidance, &s_law.prepared, &to_centre,
+                                             f[PROTO_DATA_EA], &dir);
+#else
     out->held = !guidance_direction(&s_law.guidance, &to_centre, f[PROTO_DATA_EA], &dir);
+#endif
     if (out->held) {
         dir = s_law.last_direction;
     }

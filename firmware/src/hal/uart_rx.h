@@ -13,7 +13,9 @@
  *   therefore costs one block, not two);
  * - a full ring: the byte is lost (rx_overruns) and the rest of its block
  *   up to its terminator is dropped here, HAL_UART_LOST in the
- *   terminator's place.
+ *   terminator's place (a terminator that finds the ring still full is
+ *   lost too, and the next block is kept: its header ends the lost one in
+ *   the parser).
  */
 #ifndef HAL_UART_RX_H
 #define HAL_UART_RX_H
@@ -84,7 +86,12 @@ UART_RX_INLINE void uart_rx_take(uart_rx_ring *rx, volatile hal_uart_counters *c
     const bool full = next == rx->tail;
     if (rx->lost || full) {
         if (full || !uart_rx_is_terminator(byte)) {
-            rx->lost = 1u;
+            /* A terminator that finds the ring full is lost with its block,
+             * and nothing after it is: the next block's bytes follow the
+             * lost one's, and the parser, finding its header where a number
+             * should be, drops the one and reads the other. Kept lost, the
+             * next block would be dropped whole as well. */
+            rx->lost = uart_rx_is_terminator(byte) ? 0u : 1u;
             uart_rx_count(&counters->rx_overruns);
             return;
         }

@@ -85,8 +85,10 @@ void proto_init_parser(proto_parser *p)
     memset(p, 0, sizeof *p);
     p->state = ST_SEEK;
     p->data_fields = PROTO_DATA_ALL;
+#if PROTO_WITH_QUIET
     p->quiet_first = 0xFFu;
     p->quiet_last = 0u;
+#endif
 }
 
 void proto_set_data_fields(proto_parser *p, uint32_t mask)
@@ -670,11 +672,16 @@ __attribute__((noinline)) static uint8_t field_run(proto_parser *p, const uint8_
             p->length = (uint16_t)(p->length + (uint8_t)(i - start));
             (void)fast_comma(p);
             start = ++i;
+#if PROTO_WITH_QUIET
             const uint8_t done = p->field_done;
             if (done < p->quiet_first || done > p->quiet_last) {
                 *event = PROTO_EV_FIELD;
                 return i;
             }
+#else
+            *event = PROTO_EV_FIELD;
+            return i;
+#endif
             /* a quiet field: on into the next one (fast_comma reset it) */
             convert = p->convert;
             fast = FAST_LEAD;
@@ -790,7 +797,10 @@ uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_e
         }
         const uint8_t fast = p->fast;
 #if PROTO_WITH_FAST_FIELDS
-        if (PROTO_WITH_FAST_PATH && fast != FAST_OFF && p->length < PROTO_BLOCK_MAX - 1u) {
+        /* not for a terminator: it ends the block at once (proto_feed), and
+         * at the line rate the reply waits for it */
+        if (PROTO_WITH_FAST_PATH && fast != FAST_OFF && p->length < PROTO_BLOCK_MAX - 1u &&
+            !is_terminator(bytes[i])) {
             proto_event ev;
             i = field_run(p, bytes, i, n, &ev);
             if (ev != PROTO_EV_NONE) {
@@ -812,10 +822,12 @@ uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_e
         }
 #endif
         const proto_event ev = proto_feed(p, bytes[i++]);
+#if PROTO_WITH_QUIET
         if (ev == PROTO_EV_FIELD && p->block == PROTO_BLOCK_DATA &&
             p->field_done >= p->quiet_first && p->field_done <= p->quiet_last) {
             continue; /* a quiet field */
         }
+#endif
         if (ev != PROTO_EV_NONE) {
             *event = ev;
             return i;

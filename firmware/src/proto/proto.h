@@ -26,6 +26,13 @@
 #define PROTO_WITH_SKIP 1
 #endif
 
+/* 0: no quiet fields (proto_set_quiet_fields does nothing): the parser's
+ * state as before them, byte for byte (the images without the line-rate
+ * code, which feed bytes one at a time anyway). */
+#ifndef PROTO_WITH_QUIET
+#define PROTO_WITH_QUIET 1
+#endif
+
 /* Field indices of DATA (after the header; 0 = T). */
 enum {
     PROTO_DATA_T = 0, PROTO_DATA_M, PROTO_DATA_MT, PROTO_DATA_MF, PROTO_DATA_F,
@@ -135,7 +142,9 @@ typedef struct {
     bool plain_number;      /* the field is a number, neither stamp nor date */
     uint16_t length;        /* bytes in the current block */
     uint32_t data_fields;   /* DATA fields converted to float (PROTO_FIELD bits) */
+#if PROTO_WITH_QUIET
     uint8_t quiet_first, quiet_last; /* DATA fields whose end proto_feed_run does not report */
+#endif
     uint32_t fields_left;   /* data_fields of this block, from the current field on */
     bool convert;           /* the current field is converted */
     proto_num num;
@@ -180,8 +189,14 @@ void proto_set_data_fields(proto_parser *p, uint32_t mask);
  * proto_init_parser() sets none (first > last). */
 static inline void proto_set_quiet_fields(proto_parser *p, uint8_t first, uint8_t last)
 {
+#if PROTO_WITH_QUIET
     p->quiet_first = first;
     p->quiet_last = last;
+#else
+    (void)p;
+    (void)first;
+    (void)last;
+#endif
 }
 /* Gives up the block being read (counted in blocks_skipped, not as an
  * error): its remaining bytes are skipped like any text between blocks and

@@ -5,10 +5,24 @@
 #include <math.h>
 #include <string.h>
 
-/* 10^0 .. 10^10 are exact in binary32 (5^10 < 2^24). */
+/* 10^0 .. 10^10 are exact in binary32 (5^10 < 2^24). On the AVR with the
+ * line-rate code the table stays in flash (44 B of RAM the guidance's
+ * prepared law needs: docs/protocol.md, "Line rate"). */
+#ifndef PROTO_WITH_FAST_FIELDS
+#define PROTO_WITH_FAST_FIELDS 1 /* as proto.c */
+#endif
+#if defined(__AVR__) && PROTO_WITH_FAST_FIELDS
+#include <avr/pgmspace.h>
+static const float k_pow10[11] PROGMEM = {
+    1e0f, 1e1f, 1e2f, 1e3f, 1e4f, 1e5f, 1e6f, 1e7f, 1e8f, 1e9f, 1e10f,
+};
+#define NUM_POW10(k) pgm_read_float(&k_pow10[(k)])
+#else
 static const float k_pow10[11] = {
     1e0f, 1e1f, 1e2f, 1e3f, 1e4f, 1e5f, 1e6f, 1e7f, 1e8f, 1e9f, 1e10f,
 };
+#define NUM_POW10(k) k_pow10[(k)]
+#endif
 
 void proto_num_reset(proto_num *n)
 {
@@ -128,20 +142,20 @@ bool proto_num_is_empty(const proto_num *n)
 static float num_scale(float value, int16_t exp)
 {
     while (exp > 10) {
-        value *= k_pow10[10];
+        value *= NUM_POW10(10);
         exp -= 10;
         if (isinf(value)) {
             return value;
         }
     }
     while (exp < -10) {
-        value /= k_pow10[10];
+        value /= NUM_POW10(10);
         exp += 10;
         if (value == 0.0f) {
             return value;
         }
     }
-    return exp >= 0 ? value * k_pow10[exp] : value / k_pow10[-exp];
+    return exp >= 0 ? value * NUM_POW10(exp) : value / NUM_POW10(-exp);
 }
 
 /* The stage a complete number ended in (NS_BAD if it is not complete). */
@@ -285,6 +299,36 @@ static uint8_t fmt_small(char *out, uint16_t value)
 
 uint8_t proto_format_float(char *out, float v)
 {
+#if PROTO_WITH_FAST_FORMAT
+    /* The tests on the value's bits, not by float compares (about 60 cycles
+     * each on the AVR): |v| against FMT_LIMIT (positive floats order as
+     * their bits, NaN and infinities above), the sign, whether v < 1, and
+     * CTRL's throttle, 0 or 1 (and -0: "0"), in a few cycles. */
+    uint32_t bits;
+    memcpy(&bits, &v, sizeof bits);
+    const uint32_t magnitude = bits & 0x7fffffffu;
+    if (magnitude == 0u || magnitude == 0x3f800000u) {
+        const uint8_t neg = (uint8_t)(magnitude != 0u && (bits >> 31) != 0u);
+        out[0] = '-';
+        out[neg] = magnitude == 0u ? '0' : '1';
+        out[neg + 1u] = '\0';
+        return (uint8_t)(neg + 1u);
+    }
+    if (magnitude >= 0x4e6e6b28u) { /* the bits of 1e9f */
+        memcpy(out, "NaN", 4);
+        return 3;
+    }
+    uint8_t len = 0;
+    if ((bits >> 31) != 0u) {
+        out[len++] = '-';
+        bits = magnitude;
+        memcpy(&v, &bits, sizeof v);
+    }
+    /* The integer part and the fraction are exact in float; only scaling
+     * the fraction rounds (by at most 4 in the eighth decimal). Below 1
+     * (exponent bits under 127) the integer part is 0 without converting. */
+    uint32_t whole = magnitude < 0x3f800000u ? 0u : (uint32_t)v;
+#else
     if (!(v > -FMT_LIMIT && v < FMT_LIMIT)) {
         memcpy(out, "NaN", 4);
         return 3;
@@ -297,6 +341,7 @@ uint8_t proto_format_float(char *out, float v)
     /* The integer part and the fraction are exact in float; only scaling
      * the fraction rounds (by at most 4 in the eighth decimal). */
     uint32_t whole = (uint32_t)v;
+#endif
     /* below 1 (a direction's components) v is its own fraction: two float
      * operations fewer, the same bits */
     const float scaled =
