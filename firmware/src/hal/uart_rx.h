@@ -85,17 +85,17 @@ UART_RX_INLINE void uart_rx_take(uart_rx_ring *rx, volatile hal_uart_counters *c
     const uint8_t next = (uint8_t)((head + 1u) & UART_RX_MASK);
     const bool full = next == rx->tail;
     if (rx->lost || full) {
-        if (full || !uart_rx_is_terminator(byte)) {
-            /* A terminator that finds the ring full is lost with its block,
-             * and nothing after it is: the next block's bytes follow the
-             * lost one's, and the parser, finding its header where a number
-             * should be, drops the one and reads the other. Kept lost, the
-             * next block would be dropped whole as well. */
-            rx->lost = uart_rx_is_terminator(byte) ? 0u : 1u;
+        /* A terminator ends the loss even when it finds the ring full (then
+         * it is lost with its block): the next block's bytes follow the lost
+         * one's, and the parser, finding its header where a number should
+         * be, drops the one and reads the other. Kept lost, the next block
+         * would be dropped whole as well. */
+        const bool end = uart_rx_is_terminator(byte);
+        rx->lost = end ? 0u : 1u;
+        if (full || !end) {
             uart_rx_count(&counters->rx_overruns);
             return;
         }
-        rx->lost = 0u;
         byte = HAL_UART_LOST;
     }
     rx->storage[head] = byte;
