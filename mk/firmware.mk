@@ -199,7 +199,7 @@ FUZZ_FLAGS := $(WARN) $(FW_INC) -O1 -g -fsanitize=fuzzer,address,undefined \
               -fno-sanitize-recover=all
 FUZZ_SRCS_proto := $(PROTO_SRCS) tests/firmware/proto_slow.c
 FUZZ_SRCS_app := $(filter-out $(FW)/src/hal/posix/main.c,$(FW_POSIX_SRCS))
-FUZZ_CFLAGS_app := -D_POSIX_C_SOURCE=200809L -DBOARD_BAUD=$(BAUD)UL
+FUZZ_CFLAGS_app := -D_POSIX_C_SOURCE=200809L -DBOARD_BAUD=$(BAUD)UL $(APP_DEFS)
 FUZZ_BINS := $(addprefix $(BUILD)/fuzz/fuzz_,$(FUZZ_TARGETS))
 FUZZ_COMMITTED := tests/firmware/fuzz_corpus
 
