@@ -46,6 +46,7 @@ def main() -> None:
     init, data = lines[0].encode(), [l.encode() for l in lines[1:1 + args.blocks]]
     per_byte: dict[str, list[float]] = {"A": [], "G": [], "R": []}
     direction, writer, formatter = [], [], []
+    prepare, prepared, law, law_rest, writer_1 = [], [], [], [], []
     with LockstepBoard(BoardConfig(elf=ELF)) as board:
         bracket0 = timed(board, "I", init)  # parsing an INIT is outside the bracket
         bracket0 = timed(board, "I", init)
@@ -58,6 +59,11 @@ def main() -> None:
                 base = bracket0 if mode == "R" else empty
                 per_byte[mode].append((timed(board, mode, block) - base) / n)
             direction.append(timed(board, "D", block))
+            prepare.append(timed(board, "P", block))
+            prepared.append(timed(board, "Q", block))
+            law.append(timed(board, "L", block))
+            law_rest.append(timed(board, "M", block))
+            writer_1.append(timed(board, "X", block))
             writer.append(timed(board, "W", block))
             formatter.append(timed(board, "F", block))
         bracket = timed(board, "I", init)  # the bracket around no work
@@ -70,7 +76,16 @@ def main() -> None:
         print(f"  {name}: median {statistics.median(vals):6.1f} cycles/byte, "
               f"max {max(vals):6.1f}")
     print(f"  guidance_direction: median {statistics.median(direction) - bracket:.0f} cycles")
+    print(f"    guidance_prepare (the position's part): median "
+          f"{statistics.median(prepare) - bracket:.0f} cycles")
+    print(f"    guidance_direction_prepared after it:   median "
+          f"{statistics.median(prepared) - bracket:.0f} cycles")
+    print(f"  law_compute (guidance law, masses and direction): median "
+          f"{statistics.median(law) - bracket:.0f} cycles")
+    print(f"    after law_prepare: median {statistics.median(law_rest) - bracket:.0f} cycles")
     print(f"  proto_write_ctrl:   median {statistics.median(writer) - bracket:.0f} cycles")
+    print(f"    with the throttle at 1 (the guidance's CTRL): median "
+          f"{statistics.median(writer_1) - bracket:.0f} cycles")
     print(f"  of which proto_format_float x4: median {statistics.median(formatter) - bracket:.0f} cycles")
 
 

@@ -22,6 +22,7 @@
  *   L  parse a DATA untimed, then time the guidance law's law_compute
  *   M  the same after law_prepare (untimed): law_compute's rest
  *   W  parse a DATA untimed, then time proto_write_ctrl into RAM
+ *   X  as W with the throttle at 1, as the guidance's CTRL has it
  *   F  time proto_format_float on the four floats W writes (no sink)
  */
 #include <avr/io.h>
@@ -209,6 +210,15 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         uart_put('S');
         (void)proto_write_ctrl(sink_ram, 0, s_parser.msg.data.tt, 2, 1, 0.0123456f,
                                0.15185231f, 0.98445272f, -0.08828195f, 0u, false);
+        uart_put(0);
+        break;
+    case 'X':
+        /* the CTRL as the guidance writes it: throttle 1 */
+        feed_all(text, n);
+        s_out_len = 0;
+        uart_put('S');
+        (void)proto_write_ctrl(sink_ram, 0, s_parser.msg.data.tt, 2, 1, 1.0f, 0.15185231f,
+                               0.98445272f, -0.08828195f, 0u, false);
         uart_put(0);
         break;
     case 'F': {
