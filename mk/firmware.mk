@@ -37,7 +37,7 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # without it, as before). The 168 launcher has no early reply to split.
 AVR_DEFS_LINE_RATE_OFF := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROTO_WITH_FAST_FORMAT=0 \
                           -DAPP_WITH_BUSY_SKIP=0 -DAPP_WITH_RUNS=0 -DAPP_WITH_FAST_SEND=0 \
-                          -DPROTO_WITH_SKIP=0 -DPROTO_WITH_QUIET=0
+                          -DPROTO_WITH_SKIP=0 -DPROTO_WITH_QUIET=0 -DUART_TX_DIRECT=0
 AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0 -DGUIDANCE_WITH_FAST_DIRECTION=0
 AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 # The satellite takes one DATA a second: none of the line-rate code.

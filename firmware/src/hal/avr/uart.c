@@ -248,11 +248,30 @@ bool hal_uart_stage(uint8_t byte)
     return false;
 }
 
+/* 1: a commit that finds the TX interrupt off and the data register empty
+ * writes the first byte to UDR0 itself; 0: every byte through the
+ * interrupt (the smaller image). A reply written as it goes (sink_send at
+ * the terminator, 1000000 baud) commits one byte at a time, slower than the
+ * line takes them: each then went through the data-register-empty
+ * interrupt, about 70 cycles a byte on top of writing it. */
+#ifndef UART_TX_DIRECT
+#define UART_TX_DIRECT 1
+#endif
+
 void hal_uart_commit(void)
 {
     ring_commit(&uart_tx);
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
-        UCSR0B |= _BV(UDRIE0);
+        /* UDRIE0 off: the interrupt, the ring's only other reader, is idle */
+        if (UART_TX_DIRECT && !(UCSR0B & _BV(UDRIE0)) && (UCSR0A & _BV(UDRE0))) {
+            const int16_t byte = ring_get(&uart_tx);
+            if (byte >= 0) {
+                UDR0 = (uint8_t)byte;
+            }
+        }
+        if (!UART_TX_DIRECT || ring_used(&uart_tx) != 0u) {
+            UCSR0B |= _BV(UDRIE0);
+        }
     }
 }
 
