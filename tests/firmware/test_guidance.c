@@ -160,6 +160,45 @@ static void test_pole_is_still_unit(void **state)
     assert_true(fabs((double)vec3_norm(&out) - 1.0) < 1e-6);
 }
 
+/* The direction in two parts (guidance_prepare, then
+ * guidance_direction_prepared) is the one-part direction bit for bit; a
+ * preparation for another position is not used, nor one that failed. */
+static void test_prepared_direction_is_the_same(void **state)
+{
+    (void)state;
+    const double sites[][2] = {{28.2, -16.6}, {0.0, 0.0}, {-45.0, 120.0}, {60.0, 200.0}};
+    for (size_t s = 0; s < 4; s++) {
+        guidance_params g = guidance_params_from_init(0.0f, 15000.0f, 91000.0f, 15.0f, 88.0f,
+                                                      87.2f);
+        const vec3 here = to_centre_at(sites[s][0] * DEG, sites[s][1] * DEG, 40000.0);
+        const vec3 there = to_centre_at(sites[(s + 1u) % 4u][0] * DEG,
+                                        sites[(s + 1u) % 4u][1] * DEG, 40000.0);
+        vec3 one, two, other;
+        assert_true(guidance_direction(&g, &here, 40000.0f, &one));
+        guidance_prepared prep;
+        assert_true(guidance_prepare(&g, &here, &prep));
+        assert_true(guidance_direction_prepared(&g, &prep, &here, 40000.0f, &two));
+        assert_memory_equal(one.c, two.c, sizeof one.c);
+        /* prepared for here, asked for there: there's own direction */
+        assert_true(guidance_direction(&g, &there, 40000.0f, &one));
+        assert_true(guidance_direction_prepared(&g, &prep, &there, 40000.0f, &other));
+        assert_memory_equal(one.c, other.c, sizeof one.c);
+    }
+    /* a position with no east (a pole) prepares nothing, and is still answered */
+    guidance_params g = guidance_params_from_init(0.0f, 15000.0f, 91000.0f, 15.0f, 88.0f, 45.0f);
+    vec3 axis, out;
+    guidance_moon2_spin_axis(&axis);
+    vec3_scale(&axis, -6.4e6f, &axis);
+    guidance_prepared prep;
+    assert_false(guidance_prepare(&g, &axis, &prep));
+    assert_false(prep.valid);
+    assert_true(guidance_direction_prepared(&g, &prep, &axis, 50000.0f, &out));
+    assert_true(fabs((double)vec3_norm(&out) - 1.0) < 1e-6);
+    const vec3 nan = {{NAN, 1.0f, 1.0f}};
+    assert_false(guidance_prepare(&g, &nan, &prep));
+    assert_false(guidance_direction_prepared(&g, &prep, &nan, 50000.0f, &out));
+}
+
 static void test_normalize(void **state)
 {
     (void)state;
@@ -183,6 +222,7 @@ int main(void)
         cmocka_unit_test(test_tilt_towards_heading),
         cmocka_unit_test(test_no_direction_without_position),
         cmocka_unit_test(test_pole_is_still_unit),
+        cmocka_unit_test(test_prepared_direction_is_the_same),
         cmocka_unit_test(test_normalize),
     };
     return cmocka_run_group_tests_name("guidance", tests, NULL, NULL);
