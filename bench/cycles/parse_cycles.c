@@ -11,18 +11,27 @@
  *   E  an empty loop over the bytes (the loop's own cost, to subtract)
  *   A  proto_feed over the bytes, every DATA field converted
  *   G  proto_feed with the guidance's field mask (M, Mt, Mf, eX, eY, eZ, eA)
- *   R  proto_feed_run in pieces of up to 64 bytes, the guidance's mask (as
- *      the shell's main loop feeds it from the RX ring)
+ *   R  proto_feed_run in pieces of up to 64 bytes, the guidance's mask and
+ *      the shell's quiet fields (as its main loop feeds it from the RX ring)
+ *   C  proto_feed_run in pieces of up to 64 bytes, no field converted
+ *   T  sinf and cosf of one angle
  *   I  parse an INIT untimed and keep its guidance parameters
  *   D  parse a DATA untimed, then time guidance_direction
+ *   P  parse a DATA untimed, then time guidance_prepare (the position's part)
+ *   Q  parse and prepare untimed, then time guidance_direction_prepared
+ *   L  parse a DATA untimed, then time the guidance law's law_compute
+ *   M  the same after law_prepare (untimed): law_compute's rest
  *   W  parse a DATA untimed, then time proto_write_ctrl into RAM
+ *   X  as W with the throttle at 1, as the guidance's CTRL has it
  *   F  time proto_format_float on the four floats W writes (no sink)
  */
 #include <avr/io.h>
+#include <math.h>
 #include <stdbool.h>
 #include <stdint.h>
 
 #include "control/guidance.h"
+#include "control/law.h"
 #include "proto/proto.h"
 
 #define CYCLES_BUF 600u
@@ -32,6 +41,9 @@ static uint8_t s_out[PROTO_BLOCK_MAX];
 static uint16_t s_out_len;
 static proto_parser s_parser;
 static guidance_params s_guidance;
+static guidance_prepared s_prepared;
+static proto_init s_init;
+static law_ctrl s_ctrl;
 static volatile uint8_t s_sink;
 
 static void uart_put(uint8_t byte)
@@ -123,12 +135,21 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         break;
     case 'R':
         set_guidance_fields();
+        proto_set_quiet_fields(&s_parser, 1u, 10u); /* as the shell: events at T and eA on */
+        uart_put('S');
+        feed_runs(text, n);
+        uart_put(0);
+        break;
+    case 'C':
+        /* proto_feed_run with no field converted: only checked */
+        proto_set_data_fields(&s_parser, 0u);
         uart_put('S');
         feed_runs(text, n);
         uart_put(0);
         break;
     case 'I':
         feed_all(text, n);
+        s_init = s_parser.msg.init;
         s_guidance = guidance_params_from_init(
             s_parser.msg.init.f[PROTO_INIT_ALT], s_parser.msg.init.f[PROTO_INIT_START_ALT],
             s_parser.msg.init.f[PROTO_INIT_END_ALT], s_parser.msg.init.f[PROTO_INIT_START_ANGLE],
@@ -145,12 +166,59 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         }
         uart_put(0);
         break;
+    case 'P':
+        feed_all(text, n);
+        {
+            const vec3 centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+            uart_put('S');
+            (void)guidance_prepare(&s_guidance, &centre, &s_prepared);
+        }
+        uart_put(0);
+        break;
+    case 'Q':
+        feed_all(text, n);
+        {
+            const vec3 centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+            (void)guidance_prepare(&s_guidance, &centre, &s_prepared);
+            uart_put('S');
+            (void)guidance_direction_prepared(&s_guidance, &s_prepared, &centre,
+                                              f[PROTO_DATA_EA], &dir);
+        }
+        uart_put(0);
+        break;
+    case 'L':
+        /* the guidance law's whole reply (law_compute: the masses' mission
+         * and the direction), unprepared, then prepared at eZ */
+        feed_all(text, n);
+        law_on_init(&s_init);
+        law_accept(f, &s_ctrl);
+        uart_put('S');
+        law_compute(f, &s_ctrl);
+        uart_put(0);
+        break;
+    case 'M':
+        feed_all(text, n);
+        law_on_init(&s_init);
+        law_prepare(f);
+        uart_put('S');
+        law_compute(f, &s_ctrl);
+        uart_put(0);
+        break;
     case 'W':
         feed_all(text, n);
         s_out_len = 0;
         uart_put('S');
         (void)proto_write_ctrl(sink_ram, 0, s_parser.msg.data.tt, 2, 1, 0.0123456f,
                                0.15185231f, 0.98445272f, -0.08828195f, 0u, false);
+        uart_put(0);
+        break;
+    case 'X':
+        /* the CTRL as the guidance writes it: throttle 1 */
+        feed_all(text, n);
+        s_out_len = 0;
+        uart_put('S');
+        (void)proto_write_ctrl(sink_ram, 0, s_parser.msg.data.tt, 2, 1, 1.0f, 0.15185231f,
+                               0.98445272f, -0.08828195f, 0u, false);
         uart_put(0);
         break;
     case 'F': {
@@ -160,6 +228,17 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         s_sink = proto_format_float(digits, 0.15185231f);
         s_sink = proto_format_float(digits, 0.98445272f);
         s_sink = proto_format_float(digits, -0.08828195f);
+        uart_put(0);
+        break;
+    }
+    case 'T': {
+        /* the pitch program's trigonometry: sinf and cosf of one angle */
+        volatile float angle = 0.7f;
+        volatile float out;
+        uart_put('S');
+        out = sinf(angle);
+        out = cosf(angle);
+        (void)out;
         uart_put(0);
         break;
     }
