@@ -41,6 +41,7 @@ AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY
 # The satellite takes one DATA a second: none of the line-rate code.
 AVR_DEFS_satellite_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
+                               -DLAUNCHER_WITH_FAST_TICK=0 -DQUAT_WITH_FAST_STEP=0 \
                                -DLAUNCHER_WITH_AIDING=0 -DBOARD_UART_TX_RING=32u $(AVR_DEFS_LINE_RATE_OFF)
 AVR_HOT_launcher_atmega168 := none   # a pattern no file matches
 FW_AVR_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/avr/*.c)
@@ -253,3 +254,28 @@ $(CYCLES_ELF): $(CYCLES_OBJS)
 
 bench-cycles: $(CYCLES_ELF)
 .PHONY: bench-cycles
+
+# ---- tick bench (bench/bench_tick.py) ----------------------------------------
+# The launcher law's inner-loop tick and its parts on a bare ATmega328P under
+# the simavr board, built with the 328P launcher image's own flags whatever
+# APP and MCU say.
+TICK_ELF := $(BUILD)/bench-tick/tick_cycles.elf
+TICK_SRCS := bench/cycles/tick_cycles.c $(PROTO_SRCS) $(CONTROL_SRCS) \
+             $(FW)/src/control/law_launcher.c $(FW)/src/app/mission.c \
+             $(FW)/src/drivers/itg3200.c $(FW)/src/drivers/lis331hh.c
+TICK_OBJS := $(patsubst %.c,$(BUILD)/bench-tick/obj/%.o,$(TICK_SRCS))
+TICK_CFLAGS := $(WARN) $(FW_INC) $(APP_DEFS_launcher) $(AVR_DEFS_launcher_atmega328p) \
+               -mmcu=atmega328p -DF_CPU=16000000UL -DBOARD_BAUD=115200UL -Os -flto \
+               -ffunction-sections -fdata-sections -fshort-enums -mcall-prologues -mrelax \
+               $(AVR_SIZE_FLAGS)
+TICK_HOT := $(AVR_HOT_DEFAULT)
+$(BUILD)/bench-tick/obj/%.o: %.c $(FW_HDRS) mk/firmware.mk
+	@mkdir -p $(@D)
+	$(AVR_CC) $(TICK_CFLAGS) $(if $(filter $(TICK_HOT),$<),,$(AVR_COLD_FLAGS)) -c -o $@ $<
+
+$(TICK_ELF): $(TICK_OBJS)
+	@mkdir -p $(@D)
+	$(AVR_CC) -o $@ $(TICK_OBJS) $(subst -mmcu=$(MCU),-mmcu=atmega328p,$(AVR_LDFLAGS))
+
+bench-tick: $(TICK_ELF)
+.PHONY: bench-tick

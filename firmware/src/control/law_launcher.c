@@ -28,10 +28,19 @@
 static struct {
     guidance_params guidance;
     mission_state mission;
+#if LAUNCHER_WITH_FAST_TICK
+    /* The estimate q (body to simulator frame) is kept as the pointing
+     * error's quaternion relative = q* (x) reference, which the ticks step
+     * (quat_propagate_relative) and read the error from without a product;
+     * each DATA turns it back into q = reference (x) relative* and out
+     * again (docs/control.md, "What the inner loop costs"). */
+    quat relative;
+#else
     quat attitude;            /* the estimate, body to simulator frame */
+#endif
     quat reference;           /* the pitch program's attitude */
     imu_cal cal;
-    pid_axis pid[3];
+    pid_axis pid[LAUNCHER_WITH_FAST_TICK ? 2 : 3]; /* roll's: pid_rate_step, no integral */
     modulator mod[3];
     mixer mix;
     uint16_t valve_us[BOARD_SERVO_COUNT];
@@ -80,7 +89,11 @@ void law_reset(void)
     memset(&s_law, 0, sizeof s_law);
     mission_reset(&s_law.mission);
     s_law.guidance = guidance_params_from_init(0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f);
+#if LAUNCHER_WITH_FAST_TICK
+    s_law.relative.c[0] = 1.0f;
+#else
     s_law.attitude.c[0] = 1.0f;
+#endif
     s_law.reference.c[0] = 1.0f;
     launcher_close_valves();
 }
@@ -136,6 +149,40 @@ static bool launcher_reference(const float *f, quat *out)
     return true;
 }
 
+#if LAUNCHER_WITH_FAST_TICK
+/* q* */
+static void launcher_conj(const quat *q, quat *out)
+{
+    *out = *q;
+    for (uint8_t i = 1; i < 4; i++) {
+        out->c[i] = -out->c[i];
+    }
+}
+
+/* The estimate: reference (x) relative* (= q, since relative = q* (x)
+ * reference). */
+static void launcher_estimate(quat *out)
+{
+    quat conj;
+    launcher_conj(&s_law.relative, &conj);
+    quat_mul(&s_law.reference, &conj, out);
+}
+
+/* A new estimate q (with the reference as it now is): relative = q* (x)
+ * reference. */
+static void launcher_set_estimate(const quat *q)
+{
+    quat conj;
+    launcher_conj(q, &conj);
+    quat_mul(&conj, &s_law.reference, &s_law.relative);
+}
+#else
+static void launcher_estimate(quat *out)
+{
+    *out = s_law.attitude;
+}
+#endif
+
 /* The pointing error in body axes: the turn that takes the estimate's z_b
  * onto the reference's, z_b x r with r the reference's z_b in the
  * estimate's body axes, sin(angle) times the axis (radians for small
@@ -146,15 +193,20 @@ static bool launcher_reference(const float *f, quat *out)
  * between the two, firing the wrong nozzles once the roll has drifted. */
 static void launcher_error(float error[3])
 {
-    /* t = estimate* x reference; r = t z_b t*, whose x and y are
-     * 2 (xz + wy) and 2 (yz - wx) (written out: no rotation call, no
-     * vectors on the 168's tight stack) */
-    quat conj = s_law.attitude, t;
+    /* t = estimate* x reference (kept: relative); r = t z_b t*, whose x
+     * and y are 2 (xz + wy) and 2 (yz - wx) (written out: no rotation
+     * call, no vectors on the 168's tight stack) */
+#if LAUNCHER_WITH_FAST_TICK
+    const quat *t = &s_law.relative;
+#else
+    quat conj = s_law.attitude, product;
     for (uint8_t i = 1; i < 4; i++) {
         conj.c[i] = -conj.c[i];
     }
-    quat_mul(&conj, &s_law.reference, &t);
-    const float w = t.c[0], x = t.c[1], y = t.c[2], z = t.c[3];
+    quat_mul(&conj, &s_law.reference, &product);
+    const quat *t = &product;
+#endif
+    const float w = t->c[0], x = t->c[1], y = t->c[2], z = t->c[3];
     error[0] = 2.0f * (w * x - y * z);
     error[1] = 2.0f * (x * z + w * y);
     error[2] = 0.0f;
@@ -167,7 +219,8 @@ LAW_NOINLINE void law_compute(const float *f, law_ctrl *out)
     out->st = cmd.st;
     out->nt = cmd.nt;
     out->rt = cmd.rt;
-    quat estimate = s_law.attitude;
+    quat estimate;
+    launcher_estimate(&estimate);
     if (!s_law.flying) {
         (void)launcher_pad_attitude(f, &estimate); /* on the pad: this DATA's vertical */
     }
@@ -189,7 +242,7 @@ LAW_NOINLINE void law_compute(const float *f, law_ctrl *out)
  * the simulator frame, a fraction LAUNCHER_AID_GAIN of the way from its z_b
  * onto that direction: the gyros' drift in pitch and yaw is taken out in
  * every burn. Roll is not seen so, and in a coast nothing is corrected. */
-LAW_NOINLINE static void launcher_aid(const float *f)
+LAW_NOINLINE static void launcher_aid(const float *f, quat *attitude)
 {
     const vec3 v = {{f[PROTO_DATA_EVRX], f[PROTO_DATA_EVRY], f[PROTO_DATA_EVRZ]}};
     const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
@@ -209,15 +262,15 @@ LAW_NOINLINE static void launcher_aid(const float *f)
     }
     const vec3 z_body = {{0.0f, 0.0f, 1.0f}};
     vec3 z, axis;
-    quat_rotate(&s_law.attitude, &z_body, &z);
+    quat_rotate(attitude, &z_body, &z);
     vec3_cross(&z, &accel, &axis); /* sin(angle) about the turn's axis */
     quat turn = {{1.0f, 0.0f, 0.0f, 0.0f}};
     for (uint8_t i = 0; i < 3; i++) {
         turn.c[1 + i] = (0.5f * LAUNCHER_AID_GAIN) * axis.c[i];
     }
-    const quat q = s_law.attitude;
-    quat_mul(&turn, &q, &s_law.attitude);
-    quat_normalize(&s_law.attitude);
+    const quat q = *attitude;
+    quat_mul(&turn, &q, attitude);
+    quat_normalize(attitude);
 }
 #endif
 
@@ -225,16 +278,26 @@ LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
 {
     const mission_command cmd = {.st = ctrl->st, .nt = ctrl->nt, .rt = ctrl->rt};
     mission_accept(&s_law.mission, cmd);
+#if LAUNCHER_WITH_FAST_TICK
+    quat estimate;
+    quat *attitude = &estimate;
+    launcher_estimate(attitude);
+#else
+    quat *attitude = &s_law.attitude;
+#endif
 #if LAUNCHER_WITH_AIDING
-    launcher_aid(f);
+    launcher_aid(f, attitude);
 #endif
     if (!s_law.flying) {
-        (void)launcher_pad_attitude(f, &s_law.attitude);
+        (void)launcher_pad_attitude(f, attitude);
     }
     quat ref;
     if (launcher_reference(f, &ref)) { /* else keep the last */
         s_law.reference = ref;
     }
+#if LAUNCHER_WITH_FAST_TICK
+    launcher_set_estimate(attitude);
+#endif
 }
 
 /* Lift-off: the specific force leaves 1 g for LAUNCHER_LIFTOFF_TICKS ticks
@@ -257,7 +320,11 @@ static bool launcher_lifted_off(const law_imu_sample *imu)
 
 LAW_NOINLINE static void launcher_fly(const float rate[3], float dt_s)
 {
+#if LAUNCHER_WITH_FAST_TICK
+    quat_propagate_relative(&s_law.relative, rate, dt_s);
+#else
     quat_propagate(&s_law.attitude, rate, dt_s);
+#endif
     float error[3];
     launcher_error(error);
     /* Built in code, not tables: a const table costs RAM on the AVR. Roll
@@ -271,8 +338,14 @@ LAW_NOINLINE static void launcher_fly(const float rate[3], float dt_s)
     const modulator_params mod = {LAUNCHER_MOD_ON, LAUNCHER_MOD_OFF, LAUNCHER_MIN_ON_TICKS};
     int8_t axis[3];
     for (uint8_t i = 0; i < 3; i++) {
+#if LAUNCHER_WITH_FAST_TICK
+        /* roll: its error is 0, so only its scaled rate counts */
+        const float u = i == 2u ? pid_rate_step(&gains, LAUNCHER_ROLL_SCALE * rate[i])
+                                : pid_step(&s_law.pid[i], &gains, error[i], rate[i], dt_s);
+#else
         const float k = i == 2u ? LAUNCHER_ROLL_SCALE : 1.0f;
         const float u = pid_step(&s_law.pid[i], &gains, k * error[i], k * rate[i], dt_s);
+#endif
         axis[i] = modulator_step(&s_law.mod[i], &mod, u);
     }
     const mixer_params mix = {LAUNCHER_PULSE_SINGLE_US, LAUNCHER_PULSE_PAIR_US,

@@ -61,6 +61,16 @@
 #define LAUNCHER_AID_MIN_FORCE 2.0f     /* m/s^2 */
 #define LAUNCHER_AID_MAX_DT_S 0.5f
 
+/* The inner loop steps the pointing error's quaternion (q* (x) reference)
+ * instead of the attitude, and reads the error from it without a product
+ * each tick, and roll's PID is its rate term alone (pid_rate_step, what
+ * pid_step gives an axis whose error is 0) (docs/control.md, "What the
+ * inner loop costs"); 0: the attitude itself and three full PIDs (the
+ * ATmega168: less flash, more cycles; the same outputs to float rounding). */
+#ifndef LAUNCHER_WITH_FAST_TICK
+#define LAUNCHER_WITH_FAST_TICK 1
+#endif
+
 /* Lift-off: |specific force| more than 2.5 m/s^2 away from g0 for 5 ticks. */
 #define LAUNCHER_G0 9.80665f
 #define LAUNCHER_STILL_BAND 2.5f

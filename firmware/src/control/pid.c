@@ -26,3 +26,8 @@ float pid_step(pid_axis *s, const pid_gains *g, float error, float rate, float d
     }
     return out;
 }
+
+float pid_rate_step(const pid_gains *g, float rate)
+{
+    return pid_clamp(-(g->kd * rate), g->out_limit);
+}

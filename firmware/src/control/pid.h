@@ -22,4 +22,10 @@ typedef struct {
  * in the direction the error pushes (conditional integration). */
 float pid_step(pid_axis *s, const pid_gains *g, float error, float rate, float dt_s);
 
+/* An axis whose error is always 0 (the launcher's roll: its rate alone):
+ * -kd rate, clamped to +-out_limit. Bit for bit what pid_step gives such an
+ * axis, whose integral never leaves 0 (ki 0 dt adds exactly 0), without
+ * the integral's work or state. */
+float pid_rate_step(const pid_gains *g, float rate);
+
 #endif

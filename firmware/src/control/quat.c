@@ -3,6 +3,15 @@
 #include <math.h>
 #include <stdint.h>
 
+/* 0: quat_propagate as a full product and an exact renormalisation (the
+ * ATmega168 launcher: less flash, docs/control.md). */
+#ifndef QUAT_WITH_FAST_STEP
+#define QUAT_WITH_FAST_STEP 1
+#endif
+
+/* |q|^2 - 1 below which quat_renormalize uses its series (1/256). */
+#define QUAT_NEAR_UNIT 0.00390625f
+
 /* The basis products: e_j e_k = +-e_(j xor k) with e_0 = 1, e_1..3 = i, j, k.
  * Bit 4j + k is set where the sign is minus: i i, j j, k k, j i, k j, i k. */
 #define QUAT_MINUS_TERMS                                                     \
@@ -42,22 +51,86 @@ void quat_normalize(quat *q)
     }
 }
 
-void quat_propagate(quat *q, const float rate_rad_s[3], float dt_s)
+/* Back to unit length when q is within 1/256 of it in |q|^2 (every
+ * propagation step below 31 rad/s at 4 ms): 1/sqrt(1 + e) by its series to
+ * e^2, 1 - e/2 + 3e^2/8, whose error is below 5/16 |e|^3 = 1.9e-8, under a
+ * sixth of float32's step at 1 (1.2e-7), in place of a square root and a
+ * division (about 2,000 cycles on the AVR). Farther away: quat_normalize. */
+static void quat_renormalize(quat *q)
 {
-    /* q + q (x) (0, rate) dt / 2, renormalised: the exact rotation's axis,
-     * and its angle within (rate dt)^3 / 12 per step (4 mrad at 1 rad/s
-     * and 250 Hz: 5e-9 rad a step). */
+#if QUAT_WITH_FAST_STEP
+    float n2 = 0.0f;
+    for (uint8_t i = 0; i < 4u; i++) {
+        n2 += q->c[i] * q->c[i];
+    }
+    const float e = n2 - 1.0f;
+    if (e < QUAT_NEAR_UNIT && e > -QUAT_NEAR_UNIT) {
+        const float k = 1.0f + e * (-0.5f + 0.375f * e);
+        for (uint8_t i = 0; i < 4u; i++) {
+            q->c[i] *= k;
+        }
+        return;
+    }
+#endif
+    quat_normalize(q); /* also NaN, and anything far from unit */
+}
+
+#if QUAT_WITH_FAST_STEP
+/* (q0 - s qv.v, qv + s q0 v + qv x v), renormalised: for s = 1 that is
+ * q (x) (1, v), for s = -1 (1, -v) (x) q, written out without the four
+ * products a full quat_mul spends on v's zero scalar part. */
+static void quat_turn(quat *q, const float rate_rad_s[3], float dt_s, float s)
+{
     const float k = 0.5f * dt_s;
+    vec3 v;
+    for (uint8_t i = 0; i < 3u; i++) {
+        v.c[i] = rate_rad_s[i] * k; /* half the step's angle, about the rate */
+    }
+    const vec3 qv = {{q->c[1], q->c[2], q->c[3]}};
+    vec3 cross;
+    vec3_cross(&qv, &v, &cross);
+    const float q0 = q->c[0], sq0 = s * q0;
+    q->c[0] = q0 - s * vec3_dot(&qv, &v);
+    for (uint8_t i = 0; i < 3u; i++) {
+        q->c[1 + i] = qv.c[i] + sq0 * v.c[i] + cross.c[i];
+    }
+    quat_renormalize(q);
+}
+#else
+/* The same as a full product (the ATmega168: less flash): q + q (x) w for
+ * s = 1, q + w (x) q for s = -1, w = (0, s rate dt / 2). */
+static void quat_turn(quat *q, const float rate_rad_s[3], float dt_s, float s)
+{
+    const float k = 0.5f * s * dt_s;
     quat w, delta;
     w.c[0] = 0.0f;
     for (uint8_t i = 0; i < 3u; i++) {
         w.c[1 + i] = rate_rad_s[i] * k;
     }
-    quat_mul(q, &w, &delta);
+    if (s > 0.0f) {
+        quat_mul(q, &w, &delta);
+    } else {
+        quat_mul(&w, q, &delta);
+    }
     for (int i = 0; i < 4; i++) {
         q->c[i] += delta.c[i];
     }
-    quat_normalize(q);
+    quat_renormalize(q);
+}
+#endif
+
+void quat_propagate(quat *q, const float rate_rad_s[3], float dt_s)
+{
+    /* q + q (x) (0, rate) dt / 2, renormalised: the exact rotation's axis,
+     * and its angle within (rate dt)^3 / 12 per step (4 mrad at 1 rad/s
+     * and 250 Hz: 5e-9 rad a step). */
+    quat_turn(q, rate_rad_s, dt_s, 1.0f);
+}
+
+void quat_propagate_relative(quat *t, const float rate_rad_s[3], float dt_s)
+{
+    /* t = q* r, q' = q (1, v) / |.|: t' = (1, -v) t / |.| */
+    quat_turn(t, rate_rad_s, dt_s, -1.0f);
 }
 
 void quat_rotate(const quat *q, const vec3 *body, vec3 *out)

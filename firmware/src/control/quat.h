@@ -17,6 +17,12 @@ void quat_normalize(quat *q);
 /* q advanced by a body rate held for dt_s (first order, renormalised; the
  * exact rotation's axis, its angle within (rate dt)^3 / 12). */
 void quat_propagate(quat *q, const float rate_rad_s[3], float dt_s);
+
+/* The same step seen from a fixed attitude r: t = q* (x) r becomes
+ * q'* (x) r for the q' that quat_propagate gives q (t' = (1, -rate dt/2)
+ * (x) t, renormalised). The launcher steps its pointing error so, in
+ * place of the attitude and a product with the reference every tick. */
+void quat_propagate_relative(quat *t, const float rate_rad_s[3], float dt_s);
 /* A body vector in the simulator frame. */
 void quat_rotate(const quat *q, const vec3 *body, vec3 *out);
 /* A simulator-frame vector in body axes (the inverse rotation). */
