@@ -17,10 +17,12 @@ what they cost the simavr board (issues 8 and 13). Printed, not asserted.
    host: wall time per physics step and x real time, best of --repeat.
 
 Run: .venv/bin/python bench/bench_tick.py [--blocks 60] [--ticks 40] [--seconds 10] [--repeat 3]
+     [--no-board] [--compare OLD.elf]
 """
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import subprocess
 import sys
@@ -114,12 +116,27 @@ def twi_figures() -> None:
               f"at {hz // 1000} kHz, slept through ({5 + burst} interrupts)")
 
 
-def board_figures(seconds: float, repeat: int) -> None:
+def board_figures(seconds: float, repeat: int, elves: list[Path]) -> None:
     import bench_plant  # the same flight as bench_physical_loop.py's board-alone line
-    wall, steps, answers = min(bench_plant.fly(LAUNCHER_ELF, seconds, 0.005)
-                               for _ in range(max(1, repeat)))
-    print(f"  board alone (bench_plant.py's flight, launcher firmware): {seconds / wall:5.1f}x "
-          f"real time, {wall / steps * 1e6:4.0f} us a 5 ms step, {answers} CTRL")
+    # interleaved, so that a shared machine's load falls on each alike
+    # the board's own CPU time (its process, reaped when the link closes)
+    # beside the wall time: on a loaded machine the wall time is mostly
+    # other work's, the CPU time much less so
+    best: dict[Path, tuple[float, float, int, int]] = {}
+    for _ in range(max(1, repeat)):
+        for elf in elves:
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            wall, steps, answers = bench_plant.fly(elf, seconds, 0.005)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+            run = (cpu, wall, steps, answers)
+            best[elf] = min(best.get(elf, run), run)
+    for elf in elves:
+        cpu, wall, steps, answers = best[elf]
+        name = "launcher firmware" if elf == LAUNCHER_ELF else str(elf)
+        print(f"  board alone (bench_plant.py's flight, {name}): board CPU {cpu / steps * 1e6:4.0f} "
+              f"us a 5 ms step ({seconds / cpu:5.1f}x real time); wall {wall / steps * 1e6:4.0f} us "
+              f"({seconds / wall:5.1f}x), {answers} CTRL")
 
 
 def main() -> None:
@@ -129,12 +146,14 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0, help="emulated seconds of the board flight")
     ap.add_argument("--repeat", type=int, default=3, help="board flights, best taken")
     ap.add_argument("--no-board", action="store_true", help="only the law's cycles")
+    ap.add_argument("--compare", type=Path, action="append", default=[],
+                    help="another launcher ELF flown alongside (e.g. an older build)")
     args = ap.parse_args()
     build()
     law_figures(args.blocks, args.ticks)
     twi_figures()
     if not args.no_board:
-        board_figures(args.seconds, args.repeat)
+        board_figures(args.seconds, args.repeat, [LAUNCHER_ELF, *args.compare])
 
 
 if __name__ == "__main__":

@@ -41,7 +41,7 @@ AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY
 # The satellite takes one DATA a second: none of the line-rate code.
 AVR_DEFS_satellite_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
-                               -DLAUNCHER_WITH_FAST_TICK=0 -DQUAT_WITH_FAST_STEP=0 \
+                               -DLAUNCHER_WITH_FAST_TICK=0 -DQUAT_WITH_FAST_FORMS=0 \
                                -DLAUNCHER_WITH_AIDING=0 -DBOARD_UART_TX_RING=32u $(AVR_DEFS_LINE_RATE_OFF)
 AVR_HOT_launcher_atmega168 := none   # a pattern no file matches
 FW_AVR_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/avr/*.c)

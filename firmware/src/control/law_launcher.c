@@ -133,6 +133,28 @@ static bool launcher_pad_attitude(const float *f, quat *out)
     return true;
 }
 
+#if LAUNCHER_WITH_FAST_TICK
+/* The reference: z_b where guidance_direction() points the thrust, the
+ * pitch program's angle from the local vertical toward the heading, by
+ * the shortest turn from the simulator's z. Only its z_b counts (the
+ * pointing error has no roll part), so this turn gives the error that the
+ * pad attitude pitched about +y_b gives, without that attitude's two turns,
+ * rotation and products (docs/control.md). False without a position or
+ * altitude. */
+static bool launcher_reference(const float *f, quat *out)
+{
+    const vec3 axis_x = {{1.0f, 0.0f, 0.0f}}, axis_z = {{0.0f, 0.0f, 1.0f}};
+    vec3 up, toward, dir;
+    const float alt = f[PROTO_DATA_EA];
+    if (!isfinite(alt) || !launcher_local(f, &up, &toward)) {
+        return false;
+    }
+    const float pitch = guidance_pitch_angle(&s_law.guidance, alt);
+    vec3_combine(&up, cosf(pitch), &toward, sinf(pitch), &dir);
+    quat_between(&axis_z, &dir, &axis_x, out);
+    return true;
+}
+#else
 /* The reference: the pad attitude at this position pitched by the
  * program's angle about +y_b, so z_b points where guidance_direction()
  * points the thrust. False without a position or altitude. */
@@ -148,6 +170,7 @@ static bool launcher_reference(const float *f, quat *out)
     quat_mul(&pad, &pitch, out);
     return true;
 }
+#endif
 
 #if LAUNCHER_WITH_FAST_TICK
 /* q* */

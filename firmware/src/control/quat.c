@@ -3,10 +3,10 @@
 #include <math.h>
 #include <stdint.h>
 
-/* 0: quat_propagate as a full product and an exact renormalisation (the
- * ATmega168 launcher: less flash, docs/control.md). */
-#ifndef QUAT_WITH_FAST_STEP
-#define QUAT_WITH_FAST_STEP 1
+/* 0: quat_propagate and quat_rotate as full products, and an exact
+ * renormalisation (the ATmega168 launcher: less flash, docs/control.md). */
+#ifndef QUAT_WITH_FAST_FORMS
+#define QUAT_WITH_FAST_FORMS 1
 #endif
 
 /* |q|^2 - 1 below which quat_renormalize uses its series (1/256). */
@@ -58,7 +58,7 @@ void quat_normalize(quat *q)
  * division (about 2,000 cycles on the AVR). Farther away: quat_normalize. */
 static void quat_renormalize(quat *q)
 {
-#if QUAT_WITH_FAST_STEP
+#if QUAT_WITH_FAST_FORMS
     float n2 = 0.0f;
     for (uint8_t i = 0; i < 4u; i++) {
         n2 += q->c[i] * q->c[i];
@@ -75,7 +75,7 @@ static void quat_renormalize(quat *q)
     quat_normalize(q); /* also NaN, and anything far from unit */
 }
 
-#if QUAT_WITH_FAST_STEP
+#if QUAT_WITH_FAST_FORMS
 /* (q0 - s qv.v, qv + s q0 v + qv x v), renormalised: for s = 1 that is
  * q (x) (1, v), for s = -1 (1, -v) (x) q, written out without the four
  * products a full quat_mul spends on v's zero scalar part. */
@@ -135,6 +135,22 @@ void quat_propagate_relative(quat *t, const float rate_rad_s[3], float dt_s)
 
 void quat_rotate(const quat *q, const vec3 *body, vec3 *out)
 {
+#if QUAT_WITH_FAST_FORMS
+    /* q v q* for a unit q = (w, u), written out: v + w t + u x t with
+     * t = 2 u x v (the same rotation; 15 products in place of the 32 of two
+     * quat_mul, 8 of them on v's zero scalar part and on the scalar part
+     * the product throws away). */
+    const vec3 u = {{q->c[1], q->c[2], q->c[3]}};
+    vec3 t, ut;
+    vec3_cross(&u, body, &t);
+    for (uint8_t i = 0; i < 3u; i++) {
+        t.c[i] += t.c[i];
+    }
+    vec3_cross(&u, &t, &ut);
+    for (uint8_t i = 0; i < 3u; i++) {
+        out->c[i] = body->c[i] + q->c[0] * t.c[i] + ut.c[i];
+    }
+#else
     const quat v = {{0.0f, body->c[0], body->c[1], body->c[2]}};
     const quat conj = {{q->c[0], -q->c[1], -q->c[2], -q->c[3]}};
     quat t, r;
@@ -143,6 +159,7 @@ void quat_rotate(const quat *q, const vec3 *body, vec3 *out)
     for (int i = 0; i < 3; i++) {
         out->c[i] = r.c[1 + i];
     }
+#endif
 }
 
 /* The shortest rotation taking unit a onto unit b: (1 + a.b, a x b),
