@@ -42,9 +42,11 @@ PARTS = (
     ("a", "accel conversion, 3 axes (lis331hh_accel_m_s2)"),
     ("b", "gyro bias removed (imu_cal_apply)"),
     ("q", "attitude step (quat_propagate)"),
+    ("Q", "pointing error's step (quat_propagate_relative)"),
     ("n", "quat_normalize (exact: sqrt, divide)"),
-    ("m", "one quat_mul (the pointing error's product)"),
-    ("p", "three pid_step"),
+    ("m", "one quat_mul"),
+    ("p", "two pid_step (pitch, yaw)"),
+    ("r", "pid_rate_step (roll)"),
     ("o", "three modulator_step"),
     ("x", "mixer_step"),
 )

@@ -21,9 +21,11 @@
  *   a  the accelerometer's (lis331hh_accel_m_s2, +-6 g)
  *   b  imu_cal_apply
  *   q  quat_propagate (the attitude's step: product, renormalisation)
- *   m  one quat_mul (the pointing error's product)
+ *   Q  quat_propagate_relative (the pointing error's step, as the law takes it)
+ *   m  one quat_mul (the pointing error's product before)
  *   n  quat_normalize
- *   p  three pid_step
+ *   p  two pid_step (pitch and yaw)
+ *   r  pid_rate_step (roll)
  *   o  three modulator_step
  *   x  mixer_step
  */
@@ -55,6 +57,9 @@ static volatile int8_t s_sink8;
 
 static void uart_put(uint8_t byte)
 {
+    /* nothing of the work moves across the bracket: its outputs are
+     * static, and this clobbers memory */
+    __asm__ __volatile__("" ::: "memory");
     while (!(UCSR0A & _BV(UDRE0))) {
     }
     UDR0 = byte;
@@ -106,18 +111,20 @@ static void time_parts(uint8_t mode, uint8_t pick)
     const int16_t raw = (int16_t)((int16_t)pick * 37 - 4000);
     static imu_cal cal;
     static quat q = {{0.9f, 0.1f, -0.3f, 0.2f}};
-    static pid_axis pid[3];
+    static pid_axis pid[2];
     static modulator mod[3];
     static mixer mix;
     const pid_gains gains = {LAUNCHER_KP, LAUNCHER_KI, LAUNCHER_KD, LAUNCHER_I_LIMIT, 1.0f};
     const modulator_params mp = {LAUNCHER_MOD_ON, LAUNCHER_MOD_OFF, LAUNCHER_MIN_ON_TICKS};
     const mixer_params xp = {LAUNCHER_PULSE_SINGLE_US, LAUNCHER_PULSE_PAIR_US,
                              LAUNCHER_PULSE_ROLL_US, LAUNCHER_ROLL_ALTERNATE_TICKS};
-    float out[3];
-    quat r;
-    int8_t axis[3] = {(int8_t)((pick % 3u) - 1u), (int8_t)(((pick / 3u) % 3u) - 1u),
-                      (int8_t)(((pick / 9u) % 3u) - 1u)};
-    uint16_t pulses[BOARD_SERVO_COUNT];
+    static float out[3];
+    static quat r;
+    static int8_t axis[3];
+    axis[0] = (int8_t)((pick % 3u) - 1u);
+    axis[1] = (int8_t)(((pick / 3u) % 3u) - 1u);
+    axis[2] = (int8_t)(((pick / 9u) % 3u) - 1u);
+    static uint16_t pulses[BOARD_SERVO_COUNT];
     cal.frozen = true;
     switch (mode) {
     case 'g':
@@ -144,6 +151,17 @@ static void time_parts(uint8_t mode, uint8_t pick)
         quat_propagate(&q, imu.rate_rad_s, TICK_DT_S);
         uart_put(0);
         break;
+    case 'Q':
+        uart_put('S');
+        quat_propagate_relative(&q, imu.rate_rad_s, TICK_DT_S);
+        uart_put(0);
+        break;
+    case 'r':
+        uart_put('S');
+        out[0] = pid_rate_step(&gains, LAUNCHER_ROLL_SCALE * imu.rate_rad_s[2]);
+        uart_put(0);
+        out[1] = out[2] = 0.0f;
+        break;
     case 'm':
         uart_put('S');
         quat_mul(&q, &q, &r);
@@ -160,11 +178,12 @@ static void time_parts(uint8_t mode, uint8_t pick)
         break;
     case 'p':
         uart_put('S');
-        for (uint8_t i = 0; i < 3u; i++) {
+        for (uint8_t i = 0; i < 2u; i++) {
             out[i] = pid_step(&pid[i], &gains, 0.01f * imu.rate_rad_s[i], imu.rate_rad_s[i],
                               TICK_DT_S);
         }
         uart_put(0);
+        out[2] = 0.0f;
         break;
     case 'o':
         for (uint8_t i = 0; i < 3u; i++) {
