@@ -154,7 +154,8 @@ FW_TESTS := $(patsubst tests/firmware/test_%.c,%,$(wildcard tests/firmware/test_
 FW_TEST_BINS := $(addprefix $(TEST_DIR)/test_,$(FW_TESTS))
 # Tests built again with a target's switches (the ATmega168 launcher's,
 # AVR_DEFS_launcher_atmega168): the same checks hold for the code it runs.
-FW_TEST_VARIANTS := proto_nofast proto_num_nofast app_late_reply proto_fast_168 proto_num_168
+FW_TEST_VARIANTS := proto_nofast proto_num_nofast app_late_reply proto_fast_168 proto_num_168 \
+                    launcher_compact quat_compact
 TEST_OF_proto_nofast := proto
 TEST_DEFS_proto_nofast := -DPROTO_WITH_FAST_PATH=0
 TEST_OF_proto_num_nofast := proto_num
@@ -166,6 +167,11 @@ TEST_OF_proto_fast_168 := proto_fast
 TEST_DEFS_proto_fast_168 := -DPROTO_WITH_FAST_FIELDS=0
 TEST_OF_proto_num_168 := proto_num
 TEST_DEFS_proto_num_168 := -DPROTO_WITH_FAST_FORMAT=0
+# The launcher's tick and the quaternions in their compact forms (the 168's).
+TEST_OF_launcher_compact := launcher
+TEST_DEFS_launcher_compact := -DLAUNCHER_WITH_FAST_TICK=0 -DQUAT_WITH_FAST_FORMS=0
+TEST_OF_quat_compact := quat
+TEST_DEFS_quat_compact := -DQUAT_WITH_FAST_FORMS=0
 FW_TEST_BINS += $(addprefix $(TEST_DIR)/variant_,$(FW_TEST_VARIANTS))
 
 .SECONDEXPANSION:

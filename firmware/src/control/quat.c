@@ -78,21 +78,27 @@ static void quat_renormalize(quat *q)
 #if QUAT_WITH_FAST_FORMS
 /* (q0 - s qv.v, qv + s q0 v + qv x v), renormalised: for s = 1 that is
  * q (x) (1, v), for s = -1 (1, -v) (x) q, written out without the four
- * products a full quat_mul spends on v's zero scalar part. */
+ * products a full quat_mul spends on v's zero scalar part, s folded in as
+ * a sign (12 products and 12 sums; the loop and helper calls cost more
+ * than the arithmetic they saved in flash). */
 static void quat_turn(quat *q, const float rate_rad_s[3], float dt_s, float s)
 {
     const float k = 0.5f * dt_s;
-    vec3 v;
-    for (uint8_t i = 0; i < 3u; i++) {
-        v.c[i] = rate_rad_s[i] * k; /* half the step's angle, about the rate */
-    }
-    const vec3 qv = {{q->c[1], q->c[2], q->c[3]}};
-    vec3 cross;
-    vec3_cross(&qv, &v, &cross);
-    const float q0 = q->c[0], sq0 = s * q0;
-    q->c[0] = q0 - s * vec3_dot(&qv, &v);
-    for (uint8_t i = 0; i < 3u; i++) {
-        q->c[1 + i] = qv.c[i] + sq0 * v.c[i] + cross.c[i];
+    const float v1 = rate_rad_s[0] * k, v2 = rate_rad_s[1] * k, v3 = rate_rad_s[2] * k;
+    const float w = q->c[0], x = q->c[1], y = q->c[2], z = q->c[3];
+    const float dot = x * v1 + y * v2 + z * v3;
+    const float w1 = w * v1, w2 = w * v2, w3 = w * v3;
+    const float c1 = y * v3 - z * v2, c2 = z * v1 - x * v3, c3 = x * v2 - y * v1;
+    if (s > 0.0f) {
+        q->c[0] = w - dot;
+        q->c[1] = x + w1 + c1;
+        q->c[2] = y + w2 + c2;
+        q->c[3] = z + w3 + c3;
+    } else {
+        q->c[0] = w + dot;
+        q->c[1] = x - w1 + c1;
+        q->c[2] = y - w2 + c2;
+        q->c[3] = z - w3 + c3;
     }
     quat_renormalize(q);
 }
