@@ -247,9 +247,8 @@ LAW_NOINLINE void law_compute(const float *f, law_ctrl *out)
     if (!s_law.flying) {
         (void)launcher_pad_attitude(f, &estimate); /* on the pad: this DATA's vertical */
     }
-    const vec3 z_body = {{0.0f, 0.0f, 1.0f}};
     vec3 z;
-    quat_rotate(&estimate, &z_body, &z);
+    quat_axis_z(&estimate, &z);
     out->held = !vec3_normalize(&z, 0.5f, &z);
     if (out->held) {
         vec3_set(&z, 0.0f, 0.0f, 1.0f);
@@ -271,7 +270,9 @@ LAW_NOINLINE static void launcher_aid(const float *f, quat *attitude)
     const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
     const float dt = f[PROTO_DATA_T] - s_law.aid_t;
     vec3 accel, down;
-    vec3_combine(&v, 1.0f, &s_law.aid_v, -1.0f, &accel);
+    for (uint8_t i = 0; i < 3; i++) {
+        accel.c[i] = v.c[i] - s_law.aid_v.c[i]; /* what v 1 + aid_v (-1) gives, bit for bit */
+    }
     s_law.aid_v = v;
     s_law.aid_t = f[PROTO_DATA_T];
     if (!s_law.flying || !(dt > 0.0f && dt < LAUNCHER_AID_MAX_DT_S) ||
@@ -283,9 +284,8 @@ LAW_NOINLINE static void launcher_aid(const float *f, quat *attitude)
     if (!vec3_normalize(&accel, LAUNCHER_AID_MIN_FORCE, &accel)) {
         return; /* coasting (or no numbers): nothing to see */
     }
-    const vec3 z_body = {{0.0f, 0.0f, 1.0f}};
     vec3 z, axis;
-    quat_rotate(attitude, &z_body, &z);
+    quat_axis_z(attitude, &z);
     vec3_cross(&z, &accel, &axis); /* sin(angle) about the turn's axis */
     quat turn = {{1.0f, 0.0f, 0.0f, 0.0f}};
     for (uint8_t i = 0; i < 3; i++) {

@@ -168,6 +168,20 @@ void quat_rotate(const quat *q, const vec3 *body, vec3 *out)
 #endif
 }
 
+void quat_axis_z(const quat *q, vec3 *out)
+{
+#if QUAT_WITH_FAST_FORMS
+    /* the rotation matrix's third column for a unit q: 9 products */
+    const float w = q->c[0], x = q->c[1], y = q->c[2], z = q->c[3];
+    out->c[0] = 2.0f * (x * z + w * y);
+    out->c[1] = 2.0f * (y * z - w * x);
+    out->c[2] = 1.0f - 2.0f * (x * x + y * y);
+#else
+    const vec3 z_body = {{0.0f, 0.0f, 1.0f}};
+    quat_rotate(q, &z_body, out);
+#endif
+}
+
 /* The shortest rotation taking unit a onto unit b: (1 + a.b, a x b),
  * normalised; half-way when they are opposite (a turn about fallback). */
 void quat_between(const vec3 *a, const vec3 *b, const vec3 *fallback, quat *out)

@@ -25,6 +25,10 @@ void quat_propagate(quat *q, const float rate_rad_s[3], float dt_s);
 void quat_propagate_relative(quat *t, const float rate_rad_s[3], float dt_s);
 /* A body vector in the simulator frame. */
 void quat_rotate(const quat *q, const vec3 *body, vec3 *out);
+/* The body z axis in the simulator frame, quat_rotate(q, (0, 0, 1)), for a
+ * unit q. */
+void quat_axis_z(const quat *q, vec3 *out);
+
 /* A simulator-frame vector in body axes (the inverse rotation). */
 void quat_rotate_inverse(const quat *q, const vec3 *sim, vec3 *out);
 /* The shortest rotation taking unit vector a onto unit vector b; a half
