@@ -143,7 +143,6 @@ static bool launcher_pad_attitude(const float *f, quat *out)
  * altitude. */
 static bool launcher_reference(const float *f, quat *out)
 {
-    const vec3 axis_x = {{1.0f, 0.0f, 0.0f}}, axis_z = {{0.0f, 0.0f, 1.0f}};
     vec3 up, toward, dir;
     const float alt = f[PROTO_DATA_EA];
     if (!isfinite(alt) || !launcher_local(f, &up, &toward)) {
@@ -151,7 +150,18 @@ static bool launcher_reference(const float *f, quat *out)
     }
     const float pitch = guidance_pitch_angle(&s_law.guidance, alt);
     vec3_combine(&up, cosf(pitch), &toward, sinf(pitch), &dir);
-    quat_between(&axis_z, &dir, &axis_x, out);
+    /* quat_between(z, dir, x) written out: z x dir = (-dir_y, dir_x, 0)
+     * and z . dir = dir_z, exactly what its cross and dot products give */
+    out->c[0] = 1.0f + dir.c[2];
+    out->c[1] = -dir.c[1];
+    out->c[2] = dir.c[0];
+    out->c[3] = 0.0f;
+    if (out->c[0] < 1e-6f) { /* dir opposite z: a half turn about x */
+        out->c[0] = 0.0f;
+        out->c[1] = 1.0f;
+        out->c[2] = 0.0f;
+    }
+    quat_normalize(out);
     return true;
 }
 #else
