@@ -38,7 +38,7 @@ static struct {
 #else
     quat attitude;            /* the estimate, body to simulator frame */
 #endif
-    quat reference;           /* the pitch program's attitude */
+    quat reference;           /* an attitude whose z_b is the pitch program's (launcher_reference) */
     imu_cal cal;
     pid_axis pid[LAUNCHER_WITH_FAST_TICK ? 2 : 3]; /* roll's: pid_rate_step, no integral */
     modulator mod[3];
