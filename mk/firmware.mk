@@ -43,6 +43,7 @@ AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY
 # The satellite takes one DATA a second: none of the line-rate code.
 AVR_DEFS_satellite_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
+                               -DLAUNCHER_WITH_FAST_TICK=0 -DQUAT_WITH_FAST_FORMS=0 \
                                -DLAUNCHER_WITH_AIDING=0 -DBOARD_UART_TX_RING=32u $(AVR_DEFS_LINE_RATE_OFF)
 AVR_HOT_launcher_atmega168 := none   # a pattern no file matches
 FW_AVR_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/avr/*.c)
@@ -155,7 +156,8 @@ FW_TESTS := $(patsubst tests/firmware/test_%.c,%,$(wildcard tests/firmware/test_
 FW_TEST_BINS := $(addprefix $(TEST_DIR)/test_,$(FW_TESTS))
 # Tests built again with a target's switches (the ATmega168 launcher's,
 # AVR_DEFS_launcher_atmega168): the same checks hold for the code it runs.
-FW_TEST_VARIANTS := proto_nofast proto_num_nofast app_late_reply proto_fast_168 proto_num_168
+FW_TEST_VARIANTS := proto_nofast proto_num_nofast app_late_reply proto_fast_168 proto_num_168 \
+                    launcher_compact quat_compact
 TEST_OF_proto_nofast := proto
 TEST_DEFS_proto_nofast := -DPROTO_WITH_FAST_PATH=0
 TEST_OF_proto_num_nofast := proto_num
@@ -167,6 +169,11 @@ TEST_OF_proto_fast_168 := proto_fast
 TEST_DEFS_proto_fast_168 := -DPROTO_WITH_FAST_FIELDS=0
 TEST_OF_proto_num_168 := proto_num
 TEST_DEFS_proto_num_168 := -DPROTO_WITH_FAST_FORMAT=0
+# The launcher's tick and the quaternions in their compact forms (the 168's).
+TEST_OF_launcher_compact := launcher
+TEST_DEFS_launcher_compact := -DLAUNCHER_WITH_FAST_TICK=0 -DQUAT_WITH_FAST_FORMS=0
+TEST_OF_quat_compact := quat
+TEST_DEFS_quat_compact := -DQUAT_WITH_FAST_FORMS=0
 FW_TEST_BINS += $(addprefix $(TEST_DIR)/variant_,$(FW_TEST_VARIANTS))
 
 .SECONDEXPANSION:
@@ -256,3 +263,28 @@ $(CYCLES_ELF): $(CYCLES_OBJS)
 
 bench-cycles: $(CYCLES_ELF)
 .PHONY: bench-cycles
+
+# ---- tick bench (bench/bench_tick.py) ----------------------------------------
+# The launcher law's inner-loop tick and its parts on a bare ATmega328P under
+# the simavr board, built with the 328P launcher image's own flags whatever
+# APP and MCU say.
+TICK_ELF := $(BUILD)/bench-tick/tick_cycles.elf
+TICK_SRCS := bench/cycles/tick_cycles.c $(PROTO_SRCS) $(CONTROL_SRCS) \
+             $(FW)/src/control/law_launcher.c $(FW)/src/app/mission.c \
+             $(FW)/src/drivers/itg3200.c $(FW)/src/drivers/lis331hh.c
+TICK_OBJS := $(patsubst %.c,$(BUILD)/bench-tick/obj/%.o,$(TICK_SRCS))
+TICK_CFLAGS := $(WARN) $(FW_INC) $(APP_DEFS_launcher) $(AVR_DEFS_launcher_atmega328p) \
+               -mmcu=atmega328p -DF_CPU=16000000UL -DBOARD_BAUD=115200UL -Os -flto \
+               -ffunction-sections -fdata-sections -fshort-enums -mcall-prologues -mrelax \
+               $(AVR_SIZE_FLAGS)
+TICK_HOT := $(AVR_HOT_DEFAULT)
+$(BUILD)/bench-tick/obj/%.o: %.c $(FW_HDRS) mk/firmware.mk
+	@mkdir -p $(@D)
+	$(AVR_CC) $(TICK_CFLAGS) $(if $(filter $(TICK_HOT),$<),,$(AVR_COLD_FLAGS)) -c -o $@ $<
+
+$(TICK_ELF): $(TICK_OBJS)
+	@mkdir -p $(@D)
+	$(AVR_CC) -o $@ $(TICK_OBJS) $(subst -mmcu=$(MCU),-mmcu=atmega328p,$(AVR_LDFLAGS))
+
+bench-tick: $(TICK_ELF)
+.PHONY: bench-tick
