@@ -149,6 +149,23 @@ def test_command_line(blackbox: Path) -> None:
     assert missing.returncode == 2
 
 
+@pytest.mark.parametrize("spin", ["0", "100000"])
+def test_spin_setting_keeps_the_answers(blackbox: Path, spin: str) -> None:
+    """--spin-us changes only how the box waits: the documented exchange
+    gives the documented CTRL at either end of the range."""
+    out = run_box(blackbox, f"{INIT_DOC}\n{DATA_DOC}\n".encode(), "--spin-us", spin)
+    assert out.returncode == 0
+    tt, values = ctrl_fields(out.stdout.decode().splitlines()[0])
+    assert values[:3] == list(CTRL_DOC[:3])
+
+
+@pytest.mark.parametrize("spin", ["-1", "100001", "3x", ""])
+def test_a_bad_spin_setting_is_refused(blackbox: Path, spin: str) -> None:
+    bad = run_box(blackbox, b"", "--spin-us", spin)
+    assert bad.returncode == 2
+    assert b"--spin-us" in bad.stderr and b"0..100000" in bad.stderr
+
+
 def test_moon2_wire_format(blackbox: Path) -> None:
     """As Moon2.0 reads them: NUL-terminated blocks padded to 512 bytes."""
     out = run_box(blackbox, f"{INIT_DOC}\n{DATA_DOC}\n{DATA_DOC}\n".encode(),

@@ -423,3 +423,26 @@ def test_a_stopped_campaign_resumes_from_its_table(tmp_path):
     fresh = run_campaign(CampaignSpec(load_mission(MISSION), runs, 4, "python"),
                          tmp_path / "fresh", Engine(workers=1))
     _same(whole, fresh)
+
+
+@pytest.mark.parametrize("runs, workers", [(1, 4), (7, 2), (16, 2), (200, 2), (1000, 3)])
+def test_dask_tasks_carry_every_run_once_in_order(runs, workers):
+    from moonloop.campaign.engine import CHUNK_MAX, _chunks
+    todo = list(range(100, 100 + runs))
+    chunks = _chunks(todo, workers)
+    assert [i for c in chunks for i in c] == todo
+    assert all(1 <= len(c) <= CHUNK_MAX for c in chunks)
+    # enough tasks for the load to balance: 8 a worker where the runs allow
+    assert len(chunks) >= min(runs, 8 * workers)
+
+
+def test_runs_among_others_tell_a_sil_box_not_to_poll():
+    from moonloop.campaign.runs import _link_options
+    from moonloop.transports import LinkOptions, make_link
+    assert _link_options(False) is None
+    box = make_link("sil", _link_options(True))
+    assert box.command[-2:] == ["--spin-us", "0"]
+    assert "--spin-us" not in make_link("sil", LinkOptions()).command
+    # an explicit black box command is the user's, as it is
+    own = make_link("sil", LinkOptions(blackbox=["/bin/true"], sil_spin_us=0))
+    assert own.command == ["/bin/true"]

@@ -20,6 +20,9 @@ from typing import Any, Callable, Iterable, Iterator
 
 from .runs import CampaignSpec, fly_run
 
+# Runs a dask task carries at most (_chunks).
+CHUNK_MAX = 8
+
 TABLE = "campaign.parquet"
 META = "campaign.json"
 META_KEY = b"moonloop.campaign"
@@ -163,7 +166,7 @@ def _pool(spec: CampaignSpec, todo: list[int], workers: int | None) -> Iterator[
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start)
     finished = False
     try:
-        futures = [pool.submit(fly_run, i, spec) for i in todo]
+        futures = [pool.submit(fly_run, i, spec, True) for i in todo]
         for future in as_completed(futures):
             yield future.result()
         finished = True
@@ -177,6 +180,20 @@ def _pool(spec: CampaignSpec, todo: list[int], workers: int | None) -> Iterator[
                 process.terminate()
 
 
+def fly_runs(indices: list[int], spec: CampaignSpec) -> list[dict[str, Any]]:
+    """Several runs in one task: a scheduler's cost per task (a few ms of
+    its CPU and the worker's) is then shared by the runs it carries."""
+    return [fly_run(i, spec, shared_cores=True) for i in indices]
+
+
+def _chunks(todo: list[int], workers: int) -> list[list[int]]:
+    """The runs in tasks of up to CHUNK_MAX runs, with at least 8 tasks a
+    worker where there are enough runs, so the load still balances and
+    the table still fills as the campaign goes."""
+    size = max(1, min(CHUNK_MAX, len(todo) // (8 * max(1, workers))))
+    return [todo[i:i + size] for i in range(0, len(todo), size)]
+
+
 def _dask(spec: CampaignSpec, todo: list[int], engine: Engine) -> Iterator[dict[str, Any]]:
     from distributed import Client, as_completed
     own = engine.client is None
@@ -186,10 +203,11 @@ def _dask(spec: CampaignSpec, todo: list[int], engine: Engine) -> Iterator[dict[
         raise CampaignError(f"--dask {engine.dask}: no scheduler there ({e})") from None
     try:
         shared = client.scatter(spec, broadcast=True)
-        futures = client.map(fly_run, todo, spec=shared, pure=False)
+        chunks = _chunks(todo, sum(client.nthreads().values()))
+        futures = client.map(fly_runs, chunks, spec=shared, pure=False)
         try:
             for future in as_completed(futures):
-                yield future.result()
+                yield from future.result()
         finally:
             client.cancel(futures)
     finally:

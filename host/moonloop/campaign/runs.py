@@ -51,9 +51,19 @@ class CampaignSpec:
         return len(self.mission.vehicle.stages)
 
 
-def fly_run(index: int, spec: CampaignSpec) -> dict[str, Any]:
+def _link_options(shared_cores: bool) -> Any:
+    """None (each link's defaults), or the options of a run among others."""
+    if not shared_cores:
+        return None
+    from ..transports import LinkOptions
+    return LinkOptions(sil_spin_us=0)
+
+
+def fly_run(index: int, spec: CampaignSpec, shared_cores: bool = False) -> dict[str, Any]:
     """Run `index` of the campaign as one table row (never raises: a run that
-    fails is a row with outcome "error" and the reason)."""
+    fails is a row with outcome "error" and the reason). `shared_cores`: other
+    runs fly beside this one (a pool or a cluster's worker), so a black box
+    over sil must not poll for its input (LinkOptions.sil_spin_us)."""
     from ..flight import fly_mission, six_dof_of
     t0 = time.perf_counter()
     d = draw(spec.dispersions, spec.seed, index)
@@ -66,7 +76,8 @@ def fly_run(index: int, spec: CampaignSpec) -> dict[str, Any]:
         row["not_applied"] = ",".join(applied.not_applied)
         flight = fly_mission(applied.mission, link=spec.link, model=spec.model,
                              link_delay_s=applied.link_delay_s, link_loss=applied.link_loss,
-                             net_seed=applied.net_seed)
+                             net_seed=applied.net_seed,
+                             link_options=_link_options(shared_cores))
         if (flight.aborted or "").startswith("interrupted by the user"):
             raise KeyboardInterrupt       # the campaign was stopped: no row for this run
         _fill(row, spec, applied.mission, flight)

@@ -112,6 +112,11 @@ class LinkOptions:
     # sensors after replying, so they show only in DIAG; each line costs a
     # pipe write and a wake-up of the black box per step.
     sil_sensors: bool = False
+    # sil: how long the box polls its input before it sleeps (--spin-us;
+    # None: the box's default, 300 us). 0 where several runs share the
+    # cores (a campaign's workers): a polling box takes a core from another
+    # run's host, and a pool of two ran slower than one run at a time.
+    sil_spin_us: int | None = None
     simavr: dict[str, Any] = field(default_factory=dict)  # simavr.BoardConfig fields
     settle_s: float | None = None             # serial: wait after opening (board reset)
     connect_timeout_s: float = 10.0           # tcp
@@ -144,6 +149,8 @@ def _sil_link(app: str, options: LinkOptions) -> Link:
     program = {"launcher": LAUNCHER_BLACKBOX,
                "satellite": SATELLITE_BLACKBOX}.get(app, DEFAULT_BLACKBOX)
     command = list(options.blackbox or [str(program)])
+    if options.sil_spin_us is not None and not options.blackbox:
+        command += ["--spin-us", str(int(options.sil_spin_us))]
     return SilLink(command, sensors=options.sil_sensors, plant=options.plant)
 
 

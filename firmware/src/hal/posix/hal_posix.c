@@ -15,6 +15,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <poll.h>
+#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -29,6 +30,13 @@
 
 #define POSIX_WRITE_TIMEOUT_MS 5000
 #define POSIX_TWI_MAX_LEN 32u
+
+/* How long hal_idle polls without sleeping before it blocks, by default:
+ * the host's next DATA usually comes within a simulator step (tens of
+ * microseconds), and waking a sleeping process costs about as much again.
+ * Where several boxes and hosts share the cores (a campaign's workers),
+ * the spin only takes a core from another run: hal_posix_set_idle_spin_us(0). */
+#define POSIX_SPIN_US 300u
 
 static struct {
     struct timespec start;
@@ -55,7 +63,9 @@ static struct {
     bool readback_failed;
     bool act_owed;                  /* a TICK waits for its ACT */
     uint32_t virtual_us;
-} hal = {.in_fd = -1, .out_fd = -1, .sensors = {.fd = -1}, .readback_fd = -1};
+    uint32_t spin_us;               /* hal_idle's poll before it blocks */
+} hal = {.in_fd = -1, .out_fd = -1, .sensors = {.fd = -1}, .readback_fd = -1,
+         .spin_us = POSIX_SPIN_US};
 
 #define POSIX_WALL_TICKS_MAX 4u     /* wall clock: ticks run at once after a stall */
 #define POSIX_SERVO_FIRST_FRAME_US 50u /* the AVR's first frame starts 50 us after start-up */
@@ -330,10 +340,11 @@ void hal_uart_get_counters(hal_uart_counters *out)
 }
 
 /* ---- idle -------------------------------------------------------------------- */
-/* How long hal_idle polls without sleeping before it blocks: the host's
- * next DATA usually comes within a simulator step (tens of microseconds),
- * and waking a sleeping process costs about as much again. */
-#define POSIX_SPIN_US 300u
+void hal_posix_set_idle_spin_us(uint32_t us)
+{
+    hal.spin_us = us;
+}
+
 
 void hal_idle(uint32_t timeout_us)
 {
@@ -364,10 +375,13 @@ void hal_idle(uint32_t timeout_us)
      * integrated a physics step (hundreds of microseconds), and the runner
      * does that while the box runs its own step: spinning here would only
      * take a core from the host. */
-    const uint32_t spin_cap = hal.readback_fd >= 0 ? 0u : POSIX_SPIN_US;
+    const uint32_t spin_cap = hal.readback_fd >= 0 ? 0u : hal.spin_us;
     const uint32_t spin_us = timeout_us < spin_cap ? timeout_us : spin_cap;
     for (uint32_t start = posix_wall_us(); ready == 0 && posix_wall_us() - start < spin_us;) {
         ready = poll(pfd, count, 0);
+        if (ready == 0) {
+            sched_yield(); /* a process waiting for this core goes first */
+        }
     }
     /* Round up, so a short wait still waits; cap at 1 s so a stop flag set
      * by a signal that poll() did not see is still noticed. */

@@ -20,6 +20,9 @@ bool hal_posix_input_done(void);
 bool hal_posix_output_failed(void);
 /* A flag (set by a signal handler) that makes hal_idle return at once. */
 void hal_posix_set_stop_flag(volatile sig_atomic_t *flag);
+/* How long hal_idle polls (yielding the core each time) before it blocks,
+ * on the wall clock; default 300 us, 0: block at once. */
+void hal_posix_set_idle_spin_us(uint32_t us);
 
 /* The sensor source (see sensors.h): a path, a FIFO or "fd:N". Without one
  * the sensors read zeros and hal_board_flags() says so. */

@@ -32,6 +32,7 @@ typedef struct {
     const char *sensors;    /* NULL: no sensor source */
     const char *readback;   /* NULL: wall clock */
     const char *terminator; /* NULL: newline unless stdout is a terminal */
+    const char *spin_us;    /* NULL: hal_idle's default spin */
     bool pad;               /* pad replies to 512 bytes */
 } main_options;
 
@@ -62,7 +63,7 @@ static void main_on_signal(int sig)
 static void main_usage(FILE *to)
 {
     fputs("usage: blackbox [--tcp PORT] [--sensors PATH|fd:N] [--readback PATH|fd:N]\n"
-          "                [--terminator T] [--pad]\n"
+          "                [--terminator T] [--pad] [--spin-us US]\n"
           "  The moonloop black box firmware, native build (software in the loop).\n"
           "  Without --tcp it reads Moon2.0 blocks on stdin and writes its replies on\n"
           "  stdout, one block per line unless stdout is a terminal, until stdin ends.\n"
@@ -90,6 +91,9 @@ static void main_usage(FILE *to)
           "  --terminator T   end each reply with nul (as Moon2.0 does), semicolon,\n"
           "                   newline or cr; default newline, or nul on a terminal\n"
           "  --pad            pad each reply to 512 bytes with 'A' after its terminator\n"
+          "  --spin-us US     poll the input this long (0..100000 us, default 300,\n"
+          "                   yielding the core each time) before sleeping on it;\n"
+          "                   0 where boxes share the cores with other runs\n"
           "  --help           this text\n",
           to);
 }
@@ -113,6 +117,8 @@ static int main_parse(int argc, char **argv, main_options *opt, bool *help)
             slot = &opt->readback;
         } else if (strcmp(arg, "--terminator") == 0) {
             slot = &opt->terminator;
+        } else if (strcmp(arg, "--spin-us") == 0) {
+            slot = &opt->spin_us;
         } else if (strcmp(arg, "--pad") == 0) {
             opt->pad = true;
             continue;
@@ -142,6 +148,18 @@ static bool main_port(const char *text, uint16_t *port)
         return false;
     }
     *port = (uint16_t)v;
+    return true;
+}
+
+static bool main_spin(const char *text, uint32_t *us)
+{
+    char *end = NULL;
+    errno = 0;
+    long v = strtol(text, &end, 10);
+    if (end == text || *end != '\0' || errno != 0 || v < 0 || v > 100000) {
+        return false;
+    }
+    *us = (uint32_t)v;
     return true;
 }
 
@@ -250,6 +268,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "blackbox: --tcp: '%s' is not a port number (0..65535)\n", opt.tcp_port);
         return MAIN_EXIT_USAGE;
     }
+    uint32_t spin_us = 0;
+    if (opt.spin_us != NULL && !main_spin(opt.spin_us, &spin_us)) {
+        fprintf(stderr, "blackbox: --spin-us: '%s' is not a whole number of us (0..100000)\n",
+                opt.spin_us);
+        return MAIN_EXIT_USAGE;
+    }
     if (opt.readback != NULL) {
         char err[200];
         if (opt.sensors == NULL) {
@@ -276,6 +300,9 @@ int main(int argc, char **argv)
         return MAIN_EXIT_USAGE;
     }
     hal_init();
+    if (opt.spin_us != NULL) {
+        hal_posix_set_idle_spin_us(spin_us);
+    }
     if (opt.tcp_port != NULL) {
         rc = main_tcp(port, terminator, opt.pad);
     } else {
