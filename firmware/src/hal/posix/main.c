@@ -139,27 +139,16 @@ static int main_parse(int argc, char **argv, main_options *opt, bool *help)
     return 0;
 }
 
-static bool main_port(const char *text, uint16_t *port)
+/* A whole decimal number 0..max, all of text. */
+static bool main_uint(const char *text, long max, uint32_t *out)
 {
     char *end = NULL;
     errno = 0;
     long v = strtol(text, &end, 10);
-    if (end == text || *end != '\0' || errno != 0 || v < 0 || v > 65535) {
+    if (end == text || *end != '\0' || errno != 0 || v < 0 || v > max) {
         return false;
     }
-    *port = (uint16_t)v;
-    return true;
-}
-
-static bool main_spin(const char *text, uint32_t *us)
-{
-    char *end = NULL;
-    errno = 0;
-    long v = strtol(text, &end, 10);
-    if (end == text || *end != '\0' || errno != 0 || v < 0 || v > 100000) {
-        return false;
-    }
-    *us = (uint32_t)v;
+    *out = (uint32_t)v;
     return true;
 }
 
@@ -263,13 +252,13 @@ int main(int argc, char **argv)
         main_usage(stdout);
         return 0;
     }
-    uint16_t port = 0;
-    if (opt.tcp_port != NULL && !main_port(opt.tcp_port, &port)) {
+    uint32_t port = 0;
+    if (opt.tcp_port != NULL && !main_uint(opt.tcp_port, 65535, &port)) {
         fprintf(stderr, "blackbox: --tcp: '%s' is not a port number (0..65535)\n", opt.tcp_port);
         return MAIN_EXIT_USAGE;
     }
     uint32_t spin_us = 0;
-    if (opt.spin_us != NULL && !main_spin(opt.spin_us, &spin_us)) {
+    if (opt.spin_us != NULL && !main_uint(opt.spin_us, 100000, &spin_us)) {
         fprintf(stderr, "blackbox: --spin-us: '%s' is not a whole number of us (0..100000)\n",
                 opt.spin_us);
         return MAIN_EXIT_USAGE;
@@ -304,7 +293,7 @@ int main(int argc, char **argv)
         hal_posix_set_idle_spin_us(spin_us);
     }
     if (opt.tcp_port != NULL) {
-        rc = main_tcp(port, terminator, opt.pad);
+        rc = main_tcp((uint16_t)port, terminator, opt.pad);
     } else {
         main_serve(STDIN_FILENO, STDOUT_FILENO, terminator, opt.pad, -1);
     }
