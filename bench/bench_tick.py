@@ -49,6 +49,11 @@ PARTS = (
     ("r", "pid_rate_step (roll)"),
     ("o", "three modulator_step"),
     ("x", "mixer_step"),
+    ("l", "per DATA: guidance_local_axes"),
+    ("i", "per DATA: guidance_pitch_angle"),
+    ("s", "per DATA: cosf and sinf"),
+    ("v", "per DATA: vec3_normalize (sqrt, divide)"),
+    ("z", "per DATA: quat_axis_z"),
 )
 
 

@@ -28,12 +28,21 @@
  *   r  pid_rate_step (roll)
  *   o  three modulator_step
  *   x  mixer_step
+ * The pieces of law_compute and law_accept (once per DATA; on the kept
+ * DATA's position where they take one):
+ *   l  guidance_local_axes (up and the heading: two normalisations, crosses)
+ *   i  guidance_pitch_angle
+ *   s  cosf and sinf of a pitch angle
+ *   v  vec3_normalize (sqrt, one divide)
+ *   z  quat_axis_z
  */
 #include <avr/io.h>
+#include <math.h>
 #include <stdbool.h>
 #include <stdint.h>
 #include <string.h>
 
+#include "control/guidance.h"
 #include "control/imu.h"
 #include "control/law.h"
 #include "control/law_launcher.h"
@@ -196,6 +205,52 @@ static void time_parts(uint8_t mode, uint8_t pick)
         uart_put(0);
         s_sink8 = axis[0];
         break;
+    case 'l': {
+        static guidance_params g;
+        static vec3 up, toward;
+        g = guidance_params_from_init(0.0f, 1000.0f, 100000.0f, 0.0f, 80.0f, 90.0f);
+        const vec3 to_centre = {{s_data[PROTO_DATA_EX], s_data[PROTO_DATA_EY],
+                                 s_data[PROTO_DATA_EZ]}};
+        uart_put('S');
+        (void)guidance_local_axes(&g, &to_centre, &up, &toward);
+        uart_put(0);
+        s_sink = up.c[0] + toward.c[0];
+        break;
+    }
+    case 'i': {
+        static guidance_params g;
+        g = guidance_params_from_init(0.0f, 1000.0f, 100000.0f, 0.0f, 80.0f, 90.0f);
+        const float alt = 500.0f * (float)pick;
+        uart_put('S');
+        out[0] = guidance_pitch_angle(&g, alt);
+        uart_put(0);
+        break;
+    }
+    case 's': {
+        const float pitch = (float)pick * (1.4f / 256.0f);
+        uart_put('S');
+        out[0] = cosf(pitch);
+        out[1] = sinf(pitch);
+        uart_put(0);
+        break;
+    }
+    case 'v': {
+        static vec3 v, n;
+        vec3_set(&v, imu.accel_m_s2[0], imu.accel_m_s2[1] + 1.0f, imu.accel_m_s2[2]);
+        uart_put('S');
+        (void)vec3_normalize(&v, 0.5f, &n);
+        uart_put(0);
+        s_sink = n.c[0];
+        break;
+    }
+    case 'z': {
+        static vec3 z;
+        uart_put('S');
+        quat_axis_z(&q, &z);
+        uart_put(0);
+        s_sink = z.c[0];
+        break;
+    }
     case 'x':
         uart_put('S');
         mixer_step(&mix, &xp, axis, pulses);

@@ -25,6 +25,11 @@
 #include "control/pid.h"
 #include "control/quat.h"
 
+#if LAUNCHER_WITH_FAST_ACCEPT && !(LAUNCHER_WITH_FAST_TICK && GUIDANCE_WITH_FAST_DIRECTION)
+#error "LAUNCHER_WITH_FAST_ACCEPT needs LAUNCHER_WITH_FAST_TICK and GUIDANCE_WITH_FAST_DIRECTION"
+#endif
+#define LAUNCHER_NEAR_UNIT 0.00390625f /* 1/256: the series renormalisations' reach */
+
 static struct {
     guidance_params guidance;
     mission_state mission;
@@ -133,7 +138,9 @@ static bool launcher_pad_attitude(const float *f, quat *out)
     return true;
 }
 
-#if LAUNCHER_WITH_FAST_TICK
+#if LAUNCHER_WITH_FAST_ACCEPT
+/* The reference: launcher_reference_prepared below. */
+#elif LAUNCHER_WITH_FAST_TICK
 /* The reference: z_b where guidance_direction() points the thrust, the
  * pitch program's angle from the local vertical toward the heading, by
  * the shortest turn from the simulator's z. Only its z_b counts (the
@@ -182,7 +189,7 @@ static bool launcher_reference(const float *f, quat *out)
 }
 #endif
 
-#if LAUNCHER_WITH_FAST_TICK
+#if LAUNCHER_WITH_FAST_TICK && !LAUNCHER_WITH_FAST_ACCEPT
 /* q* */
 static void launcher_conj(const quat *q, quat *out)
 {
@@ -191,7 +198,40 @@ static void launcher_conj(const quat *q, quat *out)
         out->c[i] = -out->c[i];
     }
 }
+#endif
 
+#if LAUNCHER_WITH_FAST_TICK
+#if LAUNCHER_WITH_FAST_ACCEPT
+/* The reference's z component is 0 (launcher_reference: the shortest turn
+ * from the simulator's z), so its products are written out without the
+ * four terms on it: 12 products in place of quat_mul's 16. */
+
+/* The estimate: reference (x) relative* (= q, since relative = q* (x)
+ * reference). */
+static void launcher_estimate(quat *out)
+{
+    const float aw = s_law.reference.c[0], ax = s_law.reference.c[1], ay = s_law.reference.c[2];
+    const float bw = s_law.relative.c[0], bx = s_law.relative.c[1], by = s_law.relative.c[2],
+                bz = s_law.relative.c[3];
+    out->c[0] = aw * bw + ax * bx + ay * by;
+    out->c[1] = ax * bw - aw * bx - ay * bz;
+    out->c[2] = ay * bw - aw * by + ax * bz;
+    out->c[3] = ay * bx - aw * bz - ax * by;
+}
+
+/* A new estimate q (with the reference as it now is): relative = q* (x)
+ * reference. */
+static void launcher_set_estimate(const quat *q)
+{
+    const float rw = s_law.reference.c[0], rx = s_law.reference.c[1], ry = s_law.reference.c[2];
+    const float qw = q->c[0], qx = q->c[1], qy = q->c[2], qz = q->c[3];
+    quat *t = &s_law.relative;
+    t->c[0] = qw * rw + qx * rx + qy * ry;
+    t->c[1] = qw * rx - qx * rw + qz * ry;
+    t->c[2] = qw * ry - qy * rw - qz * rx;
+    t->c[3] = qy * rx - qx * ry - qz * rw;
+}
+#else
 /* The estimate: reference (x) relative* (= q, since relative = q* (x)
  * reference). */
 static void launcher_estimate(quat *out)
@@ -209,6 +249,7 @@ static void launcher_set_estimate(const quat *q)
     launcher_conj(q, &conj);
     quat_mul(&conj, &s_law.reference, &s_law.relative);
 }
+#endif
 #else
 static void launcher_estimate(quat *out)
 {
@@ -259,14 +300,27 @@ LAW_NOINLINE void law_compute(const float *f, law_ctrl *out)
     }
     vec3 z;
     quat_axis_z(&estimate, &z);
+#if LAUNCHER_WITH_FAST_ACCEPT
+    /* z_b of a unit quaternion: |z|^2 = 1 + e, e a few float steps; the
+     * series 1 - e/2 + 3e^2/8 (error below 5/16 |e|^3) while |e| < 1/256,
+     * else (and for NaN) vec3_normalize */
+    const float e = vec3_dot(&z, &z) - 1.0f;
+    if (e < LAUNCHER_NEAR_UNIT && e > -LAUNCHER_NEAR_UNIT) {
+        vec3_scale(&z, 1.0f + e * (-0.5f + 0.375f * e), &z);
+        out->held = false;
+    } else {
+        out->held = !vec3_normalize(&z, 0.5f, &z);
+    }
+#else
     out->held = !vec3_normalize(&z, 0.5f, &z);
+#endif
     if (out->held) {
         vec3_set(&z, 0.0f, 0.0f, 1.0f);
     }
     memcpy(out->dir, z.c, sizeof out->dir);
 }
 
-#if LAUNCHER_WITH_AIDING
+#if LAUNCHER_WITH_AIDING && !LAUNCHER_WITH_FAST_ACCEPT
 /* The thrust axis from DATA (docs/control.md, "Aiding"): while the engine
  * burns, the specific force the trajectory shows, the velocity's change
  * since the last DATA less gravity, lies along z_b (the engine's axis; drag
@@ -307,6 +361,106 @@ LAW_NOINLINE static void launcher_aid(const float *f, quat *attitude)
 }
 #endif
 
+#if LAUNCHER_WITH_FAST_ACCEPT
+#if LAUNCHER_WITH_AIDING
+/* launcher_aid below, given 1/|r| (0 without a position): the specific
+ * force's direction is that of dv - g dt down (dt > 0), so there is no
+ * division by dt (its length is held against LAUNCHER_AID_MIN_FORCE dt,
+ * squared), its 1/|.| enters the turn's axis directly, and the turn
+ * (1, v) (x) q is written out without (1, v)'s zero products and
+ * renormalised by quat_renormalize's series (|turn|^2 - 1 is at most
+ * (GAIN/2)^2 = 0.0025). */
+LAW_NOINLINE static void launcher_aid_fast(const float *f, float inv_r, quat *attitude)
+{
+    const vec3 v = {{f[PROTO_DATA_EVRX], f[PROTO_DATA_EVRY], f[PROTO_DATA_EVRZ]}};
+    const float dt = f[PROTO_DATA_T] - s_law.aid_t;
+    vec3 a;
+    for (uint8_t i = 0; i < 3; i++) {
+        a.c[i] = v.c[i] - s_law.aid_v.c[i];
+    }
+    s_law.aid_v = v;
+    s_law.aid_t = f[PROTO_DATA_T];
+    if (!s_law.flying || !(dt > 0.0f && dt < LAUNCHER_AID_MAX_DT_S) || !(inv_r > 0.0f)) {
+        return;
+    }
+    /* dv - g dt down, down = to_centre / |r| */
+    const float gdt = f[PROTO_DATA_EG] * dt * inv_r;
+    a.c[0] -= gdt * f[PROTO_DATA_EX];
+    a.c[1] -= gdt * f[PROTO_DATA_EY];
+    a.c[2] -= gdt * f[PROTO_DATA_EZ];
+    const float n2 = vec3_dot(&a, &a), lim = LAUNCHER_AID_MIN_FORCE * dt;
+    if (!(n2 >= lim * lim) || !isfinite(n2)) {
+        return; /* coasting (or no numbers): nothing to see */
+    }
+    vec3 z, axis;
+    quat_axis_z(attitude, &z);
+    vec3_cross(&z, &a, &axis);
+    vec3_scale(&axis, (0.5f * LAUNCHER_AID_GAIN) / sqrtf(n2), &axis);
+    const float w = attitude->c[0], x = attitude->c[1], y = attitude->c[2], zz = attitude->c[3];
+    const float v1 = axis.c[0], v2 = axis.c[1], v3 = axis.c[2];
+    attitude->c[0] = w - (v1 * x + v2 * y + v3 * zz);
+    attitude->c[1] = x + v1 * w + v2 * zz - v3 * y;
+    attitude->c[2] = y + v2 * w + v3 * x - v1 * zz;
+    attitude->c[3] = zz + v3 * w + v1 * y - v2 * x;
+    quat_renormalize(attitude);
+}
+#endif
+
+/* launcher_reference's turn from a prepared position (guidance_prepare):
+ * dir from guidance_direction_prepared (about 30 products, no second
+ * normalisation; the general construction near a pole). */
+static bool launcher_reference_prepared(const float *f, const guidance_prepared *prep,
+                                        const vec3 *to_centre, quat *out)
+{
+    vec3 dir;
+    if (!guidance_direction_prepared(&s_law.guidance, prep, to_centre, f[PROTO_DATA_EA], &dir)) {
+        return false;
+    }
+    out->c[0] = 1.0f + dir.c[2];
+    out->c[1] = -dir.c[1];
+    out->c[2] = dir.c[0];
+    out->c[3] = 0.0f;
+    if (out->c[0] < 1e-6f) { /* dir opposite z: a half turn about x */
+        out->c[0] = 0.0f;
+        out->c[1] = 1.0f;
+        out->c[2] = 0.0f;
+    }
+    quat_normalize(out);
+    return true;
+}
+
+LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
+{
+    const mission_command cmd = {.st = ctrl->st, .nt = ctrl->nt, .rt = ctrl->rt};
+    mission_accept(&s_law.mission, cmd);
+    quat attitude;
+    launcher_estimate(&attitude);
+    const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+    guidance_prepared prep;
+#if LAUNCHER_WITH_AIDING
+    float inv_r = 0.0f;
+    if (guidance_prepare(&s_law.guidance, &to_centre, &prep)) {
+        inv_r = prep.inv_r;
+    } else {
+        const float n = vec3_norm(&to_centre); /* at a pole, or no position */
+        if (isfinite(n) && n >= 1.0f) {
+            inv_r = 1.0f / n;
+        }
+    }
+    launcher_aid_fast(f, inv_r, &attitude);
+#else
+    (void)guidance_prepare(&s_law.guidance, &to_centre, &prep);
+#endif
+    if (!s_law.flying) {
+        (void)launcher_pad_attitude(f, &attitude);
+    }
+    quat ref;
+    if (launcher_reference_prepared(f, &prep, &to_centre, &ref)) { /* else keep the last */
+        s_law.reference = ref;
+    }
+    launcher_set_estimate(&attitude);
+}
+#else
 LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
 {
     const mission_command cmd = {.st = ctrl->st, .nt = ctrl->nt, .rt = ctrl->rt};
@@ -332,6 +486,7 @@ LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
     launcher_set_estimate(attitude);
 #endif
 }
+#endif
 
 /* Lift-off: the specific force leaves 1 g for LAUNCHER_LIFTOFF_TICKS ticks
  * in a row (ignition pushes it up, a balloon's release drops it to 0). */

@@ -71,6 +71,19 @@
 #define LAUNCHER_WITH_FAST_TICK 1
 #endif
 
+/* The per-DATA work (law_compute, law_accept) in fewer float operations:
+ * the products with the reference written out without its zero z part,
+ * the reference's direction from guidance_prepare() (no second
+ * normalisation of the position: aiding's down is its 1/|r|), aiding's
+ * specific force without a division and its turn without its zero
+ * products, renormalised by a series, and the reply's z_b renormalised by
+ * a series (docs/control.md, "What the inner loop costs"); 0: the general
+ * forms (the ATmega168: less flash; the same outputs to float rounding).
+ * Needs LAUNCHER_WITH_FAST_TICK and GUIDANCE_WITH_FAST_DIRECTION. */
+#ifndef LAUNCHER_WITH_FAST_ACCEPT
+#define LAUNCHER_WITH_FAST_ACCEPT LAUNCHER_WITH_FAST_TICK
+#endif
+
 /* Lift-off: |specific force| more than 2.5 m/s^2 away from g0 for 5 ticks. */
 #define LAUNCHER_G0 9.80665f
 #define LAUNCHER_STILL_BAND 2.5f

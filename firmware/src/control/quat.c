@@ -56,7 +56,7 @@ void quat_normalize(quat *q)
  * e^2, 1 - e/2 + 3e^2/8, whose error is below 5/16 |e|^3 = 1.9e-8, under a
  * sixth of float32's step at 1 (1.2e-7), in place of a square root and a
  * division (about 2,000 cycles on the AVR). Farther away: quat_normalize. */
-static void quat_renormalize(quat *q)
+void quat_renormalize(quat *q)
 {
 #if QUAT_WITH_FAST_FORMS
     float n2 = 0.0f;

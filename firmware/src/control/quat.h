@@ -14,6 +14,11 @@ typedef struct {
 void quat_mul(const quat *a, const quat *b, quat *out);
 /* Back to unit length (identity when q has none). */
 void quat_normalize(quat *q);
+/* Back to unit length from near it: with QUAT_WITH_FAST_FORMS, while
+ * |q|^2 = 1 + e with |e| < 1/256, by the series 1 - e/2 + 3e^2/8 (error
+ * below 5/16 |e|^3); otherwise (and without the fast forms)
+ * quat_normalize. */
+void quat_renormalize(quat *q);
 /* q advanced by a body rate held for dt_s (first order, renormalised; the
  * exact rotation's axis, its angle within (rate dt)^3 / 12). */
 void quat_propagate(quat *q, const float rate_rad_s[3], float dt_s);
