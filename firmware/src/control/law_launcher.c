@@ -55,6 +55,9 @@ static struct {
     vec3 aid_v;               /* the last DATA's velocity and time */
     float aid_t;
 #endif
+#if LAUNCHER_WITH_FAST_ACCEPT
+    float cos_end, sin_end;   /* the pitch program's last angle's, from the INIT */
+#endif
 } s_law;
 
 uint8_t law_last_data_field(void)
@@ -110,6 +113,10 @@ LAW_NOINLINE void law_on_init(const proto_init *in)
         in->f[PROTO_INIT_ALT], in->f[PROTO_INIT_START_ALT], in->f[PROTO_INIT_END_ALT],
         in->f[PROTO_INIT_START_ANGLE], in->f[PROTO_INIT_END_ANGLE], in->f[PROTO_INIT_HEADING]);
     mission_init(&s_law.mission, in);
+#if LAUNCHER_WITH_FAST_ACCEPT
+    s_law.cos_end = cosf(s_law.guidance.end_angle_rad);
+    s_law.sin_end = sinf(s_law.guidance.end_angle_rad);
+#endif
 }
 
 /* The local vertical (up) and the launch heading (toward) at this DATA's
@@ -413,8 +420,30 @@ static bool launcher_reference_prepared(const float *f, const guidance_prepared 
                                         const vec3 *to_centre, quat *out)
 {
     vec3 dir;
-    if (!guidance_direction_prepared(&s_law.guidance, prep, to_centre, f[PROTO_DATA_EA], &dir)) {
-        return false;
+    const float alt = f[PROTO_DATA_EA];
+    bool done = false;
+    if (prep->valid && isfinite(alt)) {
+        /* guidance's finish_direction, dir = cos(pitch) up + sin(pitch)
+         * inv_e t, with the sines of the program's two constant angles
+         * taken without a call (0 below the launch altitude, the last
+         * angle above EndAlt: the same bits as cosf and sinf give) */
+        const float pitch = guidance_pitch_angle(&s_law.guidance, alt);
+        float cp = 1.0f, sp = 0.0f;
+        if (pitch == s_law.guidance.end_angle_rad) {
+            cp = s_law.cos_end;
+            sp = s_law.sin_end;
+        } else if (pitch != 0.0f) {
+            cp = cosf(pitch);
+            sp = sinf(pitch);
+        }
+        const float ku = -cp * prep->inv_r, kt = sp * prep->inv_e;
+        for (uint8_t i = 0; i < 3u; i++) {
+            dir.c[i] = ku * to_centre->c[i] + kt * prep->t.c[i];
+        }
+        done = isfinite(dir.c[0]) && isfinite(dir.c[1]) && isfinite(dir.c[2]);
+    }
+    if (!done && !guidance_direction_prepared(&s_law.guidance, prep, to_centre, alt, &dir)) {
+        return false; /* near a pole: the general construction; or no position */
     }
     out->c[0] = 1.0f + dir.c[2];
     out->c[1] = -dir.c[1];
@@ -425,7 +454,16 @@ static bool launcher_reference_prepared(const float *f, const guidance_prepared 
         out->c[1] = 1.0f;
         out->c[2] = 0.0f;
     }
-    quat_normalize(out);
+    /* quat_normalize without the zero z */
+    const float n2 = out->c[0] * out->c[0] + out->c[1] * out->c[1] + out->c[2] * out->c[2];
+    if (!(n2 > 1e-12f) || !isfinite(n2)) {
+        quat_normalize(out); /* the identity */
+        return true;
+    }
+    const float k = 1.0f / sqrtf(n2);
+    for (uint8_t i = 0; i < 3u; i++) {
+        out->c[i] *= k;
+    }
     return true;
 }
 

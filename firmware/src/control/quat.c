@@ -56,7 +56,7 @@ void quat_normalize(quat *q)
  * e^2, 1 - e/2 + 3e^2/8, whose error is below 5/16 |e|^3 = 1.9e-8, under a
  * sixth of float32's step at 1 (1.2e-7), in place of a square root and a
  * division (about 2,000 cycles on the AVR). Farther away: quat_normalize. */
-void quat_renormalize(quat *q)
+static inline void quat_renormalize_in(quat *q)
 {
 #if QUAT_WITH_FAST_FORMS
     float n2 = 0.0f;
@@ -73,6 +73,12 @@ void quat_renormalize(quat *q)
     }
 #endif
     quat_normalize(q); /* also NaN, and anything far from unit */
+}
+
+/* The same, for the laws (the ticks' steps keep it inline). */
+void quat_renormalize(quat *q)
+{
+    quat_renormalize_in(q);
 }
 
 #if QUAT_WITH_FAST_FORMS
@@ -100,7 +106,7 @@ static void quat_turn(quat *q, const float rate_rad_s[3], float dt_s, float s)
         q->c[2] = y - w2 + c2;
         q->c[3] = z - w3 + c3;
     }
-    quat_renormalize(q);
+    quat_renormalize_in(q);
 }
 #else
 /* The same as a full product (the ATmega168: less flash): q + q (x) w for
@@ -121,7 +127,7 @@ static void quat_turn(quat *q, const float rate_rad_s[3], float dt_s, float s)
     for (int i = 0; i < 4; i++) {
         q->c[i] += delta.c[i];
     }
-    quat_renormalize(q);
+    quat_renormalize_in(q);
 }
 #endif
 
