@@ -300,13 +300,26 @@ LAW_NOINLINE void law_compute(const float *f, law_ctrl *out)
     out->st = cmd.st;
     out->nt = cmd.nt;
     out->rt = cmd.rt;
+    vec3 z;
+#if LAUNCHER_WITH_FAST_ACCEPT
+    /* on the pad the pad attitude's z_b, which is up: -to_centre / |r|
+     * (the attitude's turns are not needed for it) */
+    const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+    if (s_law.flying || !vec3_normalize(&to_centre, 1.0f, &z)) {
+        quat estimate;
+        launcher_estimate(&estimate);
+        quat_axis_z(&estimate, &z);
+    } else {
+        vec3_scale(&z, -1.0f, &z);
+    }
+#else
     quat estimate;
     launcher_estimate(&estimate);
     if (!s_law.flying) {
         (void)launcher_pad_attitude(f, &estimate); /* on the pad: this DATA's vertical */
     }
-    vec3 z;
     quat_axis_z(&estimate, &z);
+#endif
 #if LAUNCHER_WITH_FAST_ACCEPT
     /* z_b of a unit quaternion: |z|^2 = 1 + e, e a few float steps; the
      * series 1 - e/2 + 3e^2/8 (error below 5/16 |e|^3) while |e| < 1/256,
@@ -472,7 +485,9 @@ LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
     const mission_command cmd = {.st = ctrl->st, .nt = ctrl->nt, .rt = ctrl->rt};
     mission_accept(&s_law.mission, cmd);
     quat attitude;
-    launcher_estimate(&attitude);
+    if (s_law.flying) { /* on the pad: the pad attitude below */
+        launcher_estimate(&attitude);
+    }
     const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
     guidance_prepared prep;
 #if LAUNCHER_WITH_AIDING
@@ -489,8 +504,8 @@ LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
 #else
     (void)guidance_prepare(&s_law.guidance, &to_centre, &prep);
 #endif
-    if (!s_law.flying) {
-        (void)launcher_pad_attitude(f, &attitude);
+    if (!s_law.flying && !launcher_pad_attitude(f, &attitude)) {
+        launcher_estimate(&attitude); /* no position: the last */
     }
     quat ref;
     if (launcher_reference_prepared(f, &prep, &to_centre, &ref)) { /* else keep the last */
