@@ -91,8 +91,11 @@ def law_figures(blocks: int, ticks: int) -> None:
     with LockstepBoard(BoardConfig(elf=ELF)) as board:
         bracket = min(timed(board, "0") for _ in range(5))
         timed(board, "I", init)
-        timed(board, "D", chosen[0])
-        timed(board, "A", chosen[0])  # the pad attitude and a reference
+        pad_compute, pad_accept = [], []
+        for block in chosen[:5]:      # on the pad: the pad attitude and a reference
+            timed(board, "D", block)
+            pad_compute.append(timed(board, "C") - bracket)
+            pad_accept.append(timed(board, "A") - bracket)
         timed(board, "P")             # calibrated, lifted off: flying
         tick = [timed(board, "T", p) - bracket for p in picks(ticks)]
         compute, accept = [], []
@@ -109,6 +112,8 @@ def law_figures(blocks: int, ticks: int) -> None:
         print(line("  " + name, parts[mode]))
     print(line(f"law_compute ({len(chosen)} DATA, pad to 236 km)", compute))
     print(line("law_accept (reference, aiding) after each DATA", accept))
+    print(line("law_compute on the pad (5 DATA)", pad_compute))
+    print(line("law_accept on the pad (5 DATA)", pad_accept))
 
 
 def twi_figures() -> None:
