@@ -480,6 +480,62 @@ static bool launcher_reference_prepared(const float *f, const guidance_prepared 
     return true;
 }
 
+/* The pad attitude (z_b up, x_b along the heading) from a valid prepared
+ * position: the rotation whose columns are toward = t inv_e, up x toward
+ * and up = -to_centre inv_r (the axes guidance_local_axes gives), turned
+ * into a quaternion by the largest of its four diagonal forms (one square
+ * root, one division), in place of two shortest turns, a rotation and a
+ * product (the same rotation to float rounding; q or -q, which every use
+ * of it takes alike). */
+static void launcher_pad_prepared(const guidance_prepared *prep, const vec3 *to_centre,
+                                  quat *out)
+{
+    vec3 up, toward, y;
+    vec3_scale(to_centre, -prep->inv_r, &up);
+    vec3_scale(&prep->t, prep->inv_e, &toward);
+    vec3_cross(&up, &toward, &y);
+    /* m[i][j]: component i of column j */
+    const float m00 = toward.c[0], m10 = toward.c[1], m20 = toward.c[2];
+    const float m01 = y.c[0], m11 = y.c[1], m21 = y.c[2];
+    const float m02 = up.c[0], m12 = up.c[1], m22 = up.c[2];
+    const float tr = m00 + m11 + m22;
+    float big, a, b, c;
+    uint8_t k;
+    if (tr >= m00 && tr >= m11 && tr >= m22) {
+        k = 0u; /* w largest */
+        big = 1.0f + tr;
+        a = m21 - m12;
+        b = m02 - m20;
+        c = m10 - m01;
+    } else if (m00 >= m11 && m00 >= m22) {
+        k = 1u;
+        big = 1.0f + m00 - m11 - m22;
+        a = m21 - m12;
+        b = m01 + m10;
+        c = m02 + m20;
+    } else if (m11 >= m22) {
+        k = 2u;
+        big = 1.0f + m11 - m00 - m22;
+        a = m02 - m20;
+        b = m01 + m10;
+        c = m12 + m21;
+    } else {
+        k = 3u;
+        big = 1.0f + m22 - m00 - m11;
+        a = m10 - m01;
+        b = m02 + m20;
+        c = m12 + m21;
+    }
+    /* component k = sqrt(big) / 2, the others (a, b, c) / (2 sqrt(big)) */
+    const float r = sqrtf(big), h = 0.5f / r;
+    const float rest[3] = {a * h, b * h, c * h};
+    uint8_t j = 0u;
+    for (uint8_t i = 0; i < 4u; i++) {
+        out->c[i] = i == k ? 0.5f * r : rest[j++];
+    }
+    quat_renormalize(out);
+}
+
 LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
 {
     const mission_command cmd = {.st = ctrl->st, .nt = ctrl->nt, .rt = ctrl->rt};
@@ -504,8 +560,12 @@ LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
 #else
     (void)guidance_prepare(&s_law.guidance, &to_centre, &prep);
 #endif
-    if (!s_law.flying && !launcher_pad_attitude(f, &attitude)) {
-        launcher_estimate(&attitude); /* no position: the last */
+    if (!s_law.flying) {
+        if (prep.valid) {
+            launcher_pad_prepared(&prep, &to_centre, &attitude);
+        } else if (!launcher_pad_attitude(f, &attitude)) {
+            launcher_estimate(&attitude); /* no position: the last */
+        }
     }
     quat ref;
     if (launcher_reference_prepared(f, &prep, &to_centre, &ref)) { /* else keep the last */
