@@ -25,6 +25,11 @@
 #include "control/pid.h"
 #include "control/quat.h"
 
+#if LAUNCHER_WITH_FAST_ACCEPT && !(LAUNCHER_WITH_FAST_TICK && GUIDANCE_WITH_FAST_DIRECTION)
+#error "LAUNCHER_WITH_FAST_ACCEPT needs LAUNCHER_WITH_FAST_TICK and GUIDANCE_WITH_FAST_DIRECTION"
+#endif
+#define LAUNCHER_NEAR_UNIT 0.00390625f /* 1/256: the series renormalisations' reach */
+
 static struct {
     guidance_params guidance;
     mission_state mission;
@@ -49,6 +54,9 @@ static struct {
 #if LAUNCHER_WITH_AIDING
     vec3 aid_v;               /* the last DATA's velocity and time */
     float aid_t;
+#endif
+#if LAUNCHER_WITH_FAST_ACCEPT
+    float cos_end, sin_end;   /* the pitch program's last angle's, from the INIT */
 #endif
 } s_law;
 
@@ -105,6 +113,10 @@ LAW_NOINLINE void law_on_init(const proto_init *in)
         in->f[PROTO_INIT_ALT], in->f[PROTO_INIT_START_ALT], in->f[PROTO_INIT_END_ALT],
         in->f[PROTO_INIT_START_ANGLE], in->f[PROTO_INIT_END_ANGLE], in->f[PROTO_INIT_HEADING]);
     mission_init(&s_law.mission, in);
+#if LAUNCHER_WITH_FAST_ACCEPT
+    s_law.cos_end = cosf(s_law.guidance.end_angle_rad);
+    s_law.sin_end = sinf(s_law.guidance.end_angle_rad);
+#endif
 }
 
 /* The local vertical (up) and the launch heading (toward) at this DATA's
@@ -133,7 +145,9 @@ static bool launcher_pad_attitude(const float *f, quat *out)
     return true;
 }
 
-#if LAUNCHER_WITH_FAST_TICK
+#if LAUNCHER_WITH_FAST_ACCEPT
+/* The reference: launcher_reference_prepared below. */
+#elif LAUNCHER_WITH_FAST_TICK
 /* The reference: z_b where guidance_direction() points the thrust, the
  * pitch program's angle from the local vertical toward the heading, by
  * the shortest turn from the simulator's z. Only its z_b counts (the
@@ -182,7 +196,7 @@ static bool launcher_reference(const float *f, quat *out)
 }
 #endif
 
-#if LAUNCHER_WITH_FAST_TICK
+#if LAUNCHER_WITH_FAST_TICK && !LAUNCHER_WITH_FAST_ACCEPT
 /* q* */
 static void launcher_conj(const quat *q, quat *out)
 {
@@ -191,7 +205,40 @@ static void launcher_conj(const quat *q, quat *out)
         out->c[i] = -out->c[i];
     }
 }
+#endif
 
+#if LAUNCHER_WITH_FAST_TICK
+#if LAUNCHER_WITH_FAST_ACCEPT
+/* The reference's z component is 0 (launcher_reference: the shortest turn
+ * from the simulator's z), so its products are written out without the
+ * four terms on it: 12 products in place of quat_mul's 16. */
+
+/* The estimate: reference (x) relative* (= q, since relative = q* (x)
+ * reference). */
+static void launcher_estimate(quat *out)
+{
+    const float aw = s_law.reference.c[0], ax = s_law.reference.c[1], ay = s_law.reference.c[2];
+    const float bw = s_law.relative.c[0], bx = s_law.relative.c[1], by = s_law.relative.c[2],
+                bz = s_law.relative.c[3];
+    out->c[0] = aw * bw + ax * bx + ay * by;
+    out->c[1] = ax * bw - aw * bx - ay * bz;
+    out->c[2] = ay * bw - aw * by + ax * bz;
+    out->c[3] = ay * bx - aw * bz - ax * by;
+}
+
+/* A new estimate q (with the reference as it now is): relative = q* (x)
+ * reference. */
+static void launcher_set_estimate(const quat *q)
+{
+    const float rw = s_law.reference.c[0], rx = s_law.reference.c[1], ry = s_law.reference.c[2];
+    const float qw = q->c[0], qx = q->c[1], qy = q->c[2], qz = q->c[3];
+    quat *t = &s_law.relative;
+    t->c[0] = qw * rw + qx * rx + qy * ry;
+    t->c[1] = qw * rx - qx * rw + qz * ry;
+    t->c[2] = qw * ry - qy * rw - qz * rx;
+    t->c[3] = qy * rx - qx * ry - qz * rw;
+}
+#else
 /* The estimate: reference (x) relative* (= q, since relative = q* (x)
  * reference). */
 static void launcher_estimate(quat *out)
@@ -209,6 +256,7 @@ static void launcher_set_estimate(const quat *q)
     launcher_conj(q, &conj);
     quat_mul(&conj, &s_law.reference, &s_law.relative);
 }
+#endif
 #else
 static void launcher_estimate(quat *out)
 {
@@ -252,21 +300,47 @@ LAW_NOINLINE void law_compute(const float *f, law_ctrl *out)
     out->st = cmd.st;
     out->nt = cmd.nt;
     out->rt = cmd.rt;
+    vec3 z;
+#if LAUNCHER_WITH_FAST_ACCEPT
+    /* on the pad the pad attitude's z_b, which is up: -to_centre / |r|
+     * (the attitude's turns are not needed for it) */
+    const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+    if (s_law.flying || !vec3_normalize(&to_centre, 1.0f, &z)) {
+        quat estimate;
+        launcher_estimate(&estimate);
+        quat_axis_z(&estimate, &z);
+    } else {
+        vec3_scale(&z, -1.0f, &z);
+    }
+#else
     quat estimate;
     launcher_estimate(&estimate);
     if (!s_law.flying) {
         (void)launcher_pad_attitude(f, &estimate); /* on the pad: this DATA's vertical */
     }
-    vec3 z;
     quat_axis_z(&estimate, &z);
+#endif
+#if LAUNCHER_WITH_FAST_ACCEPT
+    /* z_b of a unit quaternion: |z|^2 = 1 + e, e a few float steps; the
+     * series 1 - e/2 + 3e^2/8 (error below 5/16 |e|^3) while |e| < 1/256,
+     * else (and for NaN) vec3_normalize */
+    const float e = vec3_dot(&z, &z) - 1.0f;
+    if (e < LAUNCHER_NEAR_UNIT && e > -LAUNCHER_NEAR_UNIT) {
+        vec3_scale(&z, 1.0f + e * (-0.5f + 0.375f * e), &z);
+        out->held = false;
+    } else {
+        out->held = !vec3_normalize(&z, 0.5f, &z);
+    }
+#else
     out->held = !vec3_normalize(&z, 0.5f, &z);
+#endif
     if (out->held) {
         vec3_set(&z, 0.0f, 0.0f, 1.0f);
     }
     memcpy(out->dir, z.c, sizeof out->dir);
 }
 
-#if LAUNCHER_WITH_AIDING
+#if LAUNCHER_WITH_AIDING && !LAUNCHER_WITH_FAST_ACCEPT
 /* The thrust axis from DATA (docs/control.md, "Aiding"): while the engine
  * burns, the specific force the trajectory shows, the velocity's change
  * since the last DATA less gravity, lies along z_b (the engine's axis; drag
@@ -307,6 +381,199 @@ LAW_NOINLINE static void launcher_aid(const float *f, quat *attitude)
 }
 #endif
 
+#if LAUNCHER_WITH_FAST_ACCEPT
+#if LAUNCHER_WITH_AIDING
+/* launcher_aid below, given 1/|r| (0 without a position): the specific
+ * force's direction is that of dv - g dt down (dt > 0), so there is no
+ * division by dt (its length is held against LAUNCHER_AID_MIN_FORCE dt,
+ * squared), its 1/|.| enters the turn's axis directly, and the turn
+ * (1, v) (x) q is written out without (1, v)'s zero products and
+ * renormalised by quat_renormalize's series (|turn|^2 - 1 is at most
+ * (GAIN/2)^2 = 0.0025). */
+LAW_NOINLINE static void launcher_aid_fast(const float *f, float inv_r, quat *attitude)
+{
+    const vec3 v = {{f[PROTO_DATA_EVRX], f[PROTO_DATA_EVRY], f[PROTO_DATA_EVRZ]}};
+    const float dt = f[PROTO_DATA_T] - s_law.aid_t;
+    vec3 a;
+    for (uint8_t i = 0; i < 3; i++) {
+        a.c[i] = v.c[i] - s_law.aid_v.c[i];
+    }
+    s_law.aid_v = v;
+    s_law.aid_t = f[PROTO_DATA_T];
+    if (!s_law.flying || !(dt > 0.0f && dt < LAUNCHER_AID_MAX_DT_S) || !(inv_r > 0.0f)) {
+        return;
+    }
+    /* dv - g dt down, down = to_centre / |r| */
+    const float gdt = f[PROTO_DATA_EG] * dt * inv_r;
+    a.c[0] -= gdt * f[PROTO_DATA_EX];
+    a.c[1] -= gdt * f[PROTO_DATA_EY];
+    a.c[2] -= gdt * f[PROTO_DATA_EZ];
+    const float n2 = vec3_dot(&a, &a), lim = LAUNCHER_AID_MIN_FORCE * dt;
+    if (!(n2 >= lim * lim) || !isfinite(n2)) {
+        return; /* coasting (or no numbers): nothing to see */
+    }
+    vec3 z, axis;
+    quat_axis_z(attitude, &z);
+    vec3_cross(&z, &a, &axis);
+    vec3_scale(&axis, (0.5f * LAUNCHER_AID_GAIN) / sqrtf(n2), &axis);
+    const float w = attitude->c[0], x = attitude->c[1], y = attitude->c[2], zz = attitude->c[3];
+    const float v1 = axis.c[0], v2 = axis.c[1], v3 = axis.c[2];
+    attitude->c[0] = w - (v1 * x + v2 * y + v3 * zz);
+    attitude->c[1] = x + v1 * w + v2 * zz - v3 * y;
+    attitude->c[2] = y + v2 * w + v3 * x - v1 * zz;
+    attitude->c[3] = zz + v3 * w + v1 * y - v2 * x;
+    quat_renormalize(attitude);
+}
+#endif
+
+/* launcher_reference's turn from a prepared position (guidance_prepare):
+ * dir from guidance_direction_prepared (about 30 products, no second
+ * normalisation; the general construction near a pole). */
+static bool launcher_reference_prepared(const float *f, const guidance_prepared *prep,
+                                        const vec3 *to_centre, quat *out)
+{
+    vec3 dir;
+    const float alt = f[PROTO_DATA_EA];
+    bool done = false;
+    if (prep->valid && isfinite(alt)) {
+        /* guidance's finish_direction, dir = cos(pitch) up + sin(pitch)
+         * inv_e t, with the sines of the program's two constant angles
+         * taken without a call (0 below the launch altitude, the last
+         * angle above EndAlt: the same bits as cosf and sinf give) */
+        const float pitch = guidance_pitch_angle(&s_law.guidance, alt);
+        float cp = 1.0f, sp = 0.0f;
+        if (pitch == s_law.guidance.end_angle_rad) {
+            cp = s_law.cos_end;
+            sp = s_law.sin_end;
+        } else if (pitch != 0.0f) {
+            cp = cosf(pitch);
+            sp = sinf(pitch);
+        }
+        const float ku = -cp * prep->inv_r, kt = sp * prep->inv_e;
+        for (uint8_t i = 0; i < 3u; i++) {
+            dir.c[i] = ku * to_centre->c[i] + kt * prep->t.c[i];
+        }
+        done = isfinite(dir.c[0]) && isfinite(dir.c[1]) && isfinite(dir.c[2]);
+    }
+    if (!done && !guidance_direction_prepared(&s_law.guidance, prep, to_centre, alt, &dir)) {
+        return false; /* near a pole: the general construction; or no position */
+    }
+    out->c[0] = 1.0f + dir.c[2];
+    out->c[1] = -dir.c[1];
+    out->c[2] = dir.c[0];
+    out->c[3] = 0.0f;
+    if (out->c[0] < 1e-6f) { /* dir opposite z: a half turn about x */
+        out->c[0] = 0.0f;
+        out->c[1] = 1.0f;
+        out->c[2] = 0.0f;
+    }
+    /* quat_normalize without the zero z */
+    const float n2 = out->c[0] * out->c[0] + out->c[1] * out->c[1] + out->c[2] * out->c[2];
+    if (!(n2 > 1e-12f) || !isfinite(n2)) {
+        quat_normalize(out); /* the identity */
+        return true;
+    }
+    const float k = 1.0f / sqrtf(n2);
+    for (uint8_t i = 0; i < 3u; i++) {
+        out->c[i] *= k;
+    }
+    return true;
+}
+
+/* The pad attitude (z_b up, x_b along the heading) from a valid prepared
+ * position: the rotation whose columns are toward = t inv_e, up x toward
+ * and up = -to_centre inv_r (the axes guidance_local_axes gives), turned
+ * into a quaternion by the largest of its four diagonal forms (one square
+ * root, one division), in place of two shortest turns, a rotation and a
+ * product (the same rotation to float rounding; q or -q, which every use
+ * of it takes alike). */
+static void launcher_pad_prepared(const guidance_prepared *prep, const vec3 *to_centre,
+                                  quat *out)
+{
+    vec3 up, toward, y;
+    vec3_scale(to_centre, -prep->inv_r, &up);
+    vec3_scale(&prep->t, prep->inv_e, &toward);
+    vec3_cross(&up, &toward, &y);
+    /* m[i][j]: component i of column j */
+    const float m00 = toward.c[0], m10 = toward.c[1], m20 = toward.c[2];
+    const float m01 = y.c[0], m11 = y.c[1], m21 = y.c[2];
+    const float m02 = up.c[0], m12 = up.c[1], m22 = up.c[2];
+    const float tr = m00 + m11 + m22;
+    float big, a, b, c;
+    uint8_t k;
+    if (tr >= m00 && tr >= m11 && tr >= m22) {
+        k = 0u; /* w largest */
+        big = 1.0f + tr;
+        a = m21 - m12;
+        b = m02 - m20;
+        c = m10 - m01;
+    } else if (m00 >= m11 && m00 >= m22) {
+        k = 1u;
+        big = 1.0f + m00 - m11 - m22;
+        a = m21 - m12;
+        b = m01 + m10;
+        c = m02 + m20;
+    } else if (m11 >= m22) {
+        k = 2u;
+        big = 1.0f + m11 - m00 - m22;
+        a = m02 - m20;
+        b = m01 + m10;
+        c = m12 + m21;
+    } else {
+        k = 3u;
+        big = 1.0f + m22 - m00 - m11;
+        a = m10 - m01;
+        b = m02 + m20;
+        c = m12 + m21;
+    }
+    /* component k = sqrt(big) / 2, the others (a, b, c) / (2 sqrt(big)) */
+    const float r = sqrtf(big), h = 0.5f / r;
+    const float rest[3] = {a * h, b * h, c * h};
+    uint8_t j = 0u;
+    for (uint8_t i = 0; i < 4u; i++) {
+        out->c[i] = i == k ? 0.5f * r : rest[j++];
+    }
+    quat_renormalize(out);
+}
+
+LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
+{
+    const mission_command cmd = {.st = ctrl->st, .nt = ctrl->nt, .rt = ctrl->rt};
+    mission_accept(&s_law.mission, cmd);
+    quat attitude;
+    if (s_law.flying) { /* on the pad: the pad attitude below */
+        launcher_estimate(&attitude);
+    }
+    const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+    guidance_prepared prep;
+#if LAUNCHER_WITH_AIDING
+    float inv_r = 0.0f;
+    if (guidance_prepare(&s_law.guidance, &to_centre, &prep)) {
+        inv_r = prep.inv_r;
+    } else {
+        const float n = vec3_norm(&to_centre); /* at a pole, or no position */
+        if (isfinite(n) && n >= 1.0f) {
+            inv_r = 1.0f / n;
+        }
+    }
+    launcher_aid_fast(f, inv_r, &attitude);
+#else
+    (void)guidance_prepare(&s_law.guidance, &to_centre, &prep);
+#endif
+    if (!s_law.flying) {
+        if (prep.valid) {
+            launcher_pad_prepared(&prep, &to_centre, &attitude);
+        } else if (!launcher_pad_attitude(f, &attitude)) {
+            launcher_estimate(&attitude); /* no position: the last */
+        }
+    }
+    quat ref;
+    if (launcher_reference_prepared(f, &prep, &to_centre, &ref)) { /* else keep the last */
+        s_law.reference = ref;
+    }
+    launcher_set_estimate(&attitude);
+}
+#else
 LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
 {
     const mission_command cmd = {.st = ctrl->st, .nt = ctrl->nt, .rt = ctrl->rt};
@@ -332,6 +599,7 @@ LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
     launcher_set_estimate(attitude);
 #endif
 }
+#endif
 
 /* Lift-off: the specific force leaves 1 g for LAUNCHER_LIFTOFF_TICKS ticks
  * in a row (ignition pushes it up, a balloon's release drops it to 0). */
