@@ -145,6 +145,23 @@ static bool launcher_pad_attitude(const float *f, quat *out)
     return true;
 }
 
+/* The shortest turn from the simulator's z onto the unit vector dir, not
+ * yet normalised: quat_between(z, dir, x) written out, as z x dir =
+ * (-dir_y, dir_x, 0) and z . dir = dir_z give it; a half turn about x when
+ * dir is opposite z. */
+static inline void launcher_turn_from_z(const vec3 *dir, quat *out)
+{
+    out->c[0] = 1.0f + dir->c[2];
+    out->c[1] = -dir->c[1];
+    out->c[2] = dir->c[0];
+    out->c[3] = 0.0f;
+    if (out->c[0] < 1e-6f) {
+        out->c[0] = 0.0f;
+        out->c[1] = 1.0f;
+        out->c[2] = 0.0f;
+    }
+}
+
 #if LAUNCHER_WITH_FAST_ACCEPT
 /* The reference: launcher_reference_prepared below. */
 #elif LAUNCHER_WITH_FAST_TICK
@@ -164,17 +181,7 @@ static bool launcher_reference(const float *f, quat *out)
     }
     const float pitch = guidance_pitch_angle(&s_law.guidance, alt);
     vec3_combine(&up, cosf(pitch), &toward, sinf(pitch), &dir);
-    /* quat_between(z, dir, x) written out: z x dir = (-dir_y, dir_x, 0)
-     * and z . dir = dir_z, exactly what its cross and dot products give */
-    out->c[0] = 1.0f + dir.c[2];
-    out->c[1] = -dir.c[1];
-    out->c[2] = dir.c[0];
-    out->c[3] = 0.0f;
-    if (out->c[0] < 1e-6f) { /* dir opposite z: a half turn about x */
-        out->c[0] = 0.0f;
-        out->c[1] = 1.0f;
-        out->c[2] = 0.0f;
-    }
+    launcher_turn_from_z(&dir, out);
     quat_normalize(out);
     return true;
 }
@@ -458,15 +465,7 @@ static bool launcher_reference_prepared(const float *f, const guidance_prepared 
     if (!done && !guidance_direction_prepared(&s_law.guidance, prep, to_centre, alt, &dir)) {
         return false; /* near a pole: the general construction; or no position */
     }
-    out->c[0] = 1.0f + dir.c[2];
-    out->c[1] = -dir.c[1];
-    out->c[2] = dir.c[0];
-    out->c[3] = 0.0f;
-    if (out->c[0] < 1e-6f) { /* dir opposite z: a half turn about x */
-        out->c[0] = 0.0f;
-        out->c[1] = 1.0f;
-        out->c[2] = 0.0f;
-    }
+    launcher_turn_from_z(&dir, out);
     /* quat_normalize without the zero z */
     const float n2 = out->c[0] * out->c[0] + out->c[1] * out->c[1] + out->c[2] * out->c[2];
     if (!(n2 > 1e-12f) || !isfinite(n2)) {
