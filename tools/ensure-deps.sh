@@ -5,7 +5,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-DEB_PACKAGES=(gcc make gcc-avr avr-libc binutils-avr avrdude simavr
+# libc6-dev: the C library's headers for the native builds (gcc only
+# recommends it).
+DEB_PACKAGES=(gcc libc6-dev make gcc-avr avr-libc binutils-avr avrdude simavr
               libsimavr-dev libelf-dev libcmocka-dev clang libclang-rt-14-dev
               pkg-config
               arduino-core-avr)
