@@ -160,41 +160,33 @@ void pm_acc(const pm_segment *seg, double t, const double s[6], double out[3])
     out[2] = az;
 }
 
+/* An RK4 stage's state: the start s moved k seconds at velocity v and
+ * acceleration a (q = s + k (v, a)). */
+static void pm_stage(const double s[6], double k, const double v[3], const double a[3],
+                     double q[6])
+{
+    for (int i = 0; i < 3; i++) {
+        q[i] = s[i] + k * v[i];
+        q[3 + i] = s[3 + i] + k * a[i];
+    }
+}
+
 void pm_rk4(const pm_segment *seg, double t0, const double s[6], double h, double out[6])
 {
-    const double x = s[0], y = s[1], z = s[2], vx = s[3], vy = s[4], vz = s[5];
     const double h2 = 0.5 * h;
-    double a1[3], a2[3], a3[3], a4[3], q[6];
+    double a1[3], a2[3], a3[3], a4[3], q2[6], q3[6], q4[6];
     pm_acc(seg, t0, s, a1);
-    q[0] = x + h2 * vx;
-    q[1] = y + h2 * vy;
-    q[2] = z + h2 * vz;
-    q[3] = vx + h2 * a1[0];
-    q[4] = vy + h2 * a1[1];
-    q[5] = vz + h2 * a1[2];
-    const double v2x = q[3], v2y = q[4], v2z = q[5];
-    pm_acc(seg, t0 + h2, q, a2);
-    q[0] = x + h2 * v2x;
-    q[1] = y + h2 * v2y;
-    q[2] = z + h2 * v2z;
-    q[3] = vx + h2 * a2[0];
-    q[4] = vy + h2 * a2[1];
-    q[5] = vz + h2 * a2[2];
-    const double v3x = q[3], v3y = q[4], v3z = q[5];
-    pm_acc(seg, t0 + h2, q, a3);
-    q[0] = x + h * v3x;
-    q[1] = y + h * v3y;
-    q[2] = z + h * v3z;
-    q[3] = vx + h * a3[0];
-    q[4] = vy + h * a3[1];
-    q[5] = vz + h * a3[2];
-    const double v4x = q[3], v4y = q[4], v4z = q[5];
-    pm_acc(seg, t0 + h, q, a4);
+    pm_stage(s, h2, s + 3, a1, q2);
+    pm_acc(seg, t0 + h2, q2, a2);
+    pm_stage(s, h2, q2 + 3, a2, q3);
+    pm_acc(seg, t0 + h2, q3, a3);
+    pm_stage(s, h, q3 + 3, a3, q4);
+    pm_acc(seg, t0 + h, q4, a4);
     const double h6 = h / 6.0;
-    out[0] = x + h6 * (vx + 2.0 * v2x + 2.0 * v3x + v4x);
-    out[1] = y + h6 * (vy + 2.0 * v2y + 2.0 * v3y + v4y);
-    out[2] = z + h6 * (vz + 2.0 * v2z + 2.0 * v3z + v4z);
-    out[3] = vx + h6 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]);
-    out[4] = vy + h6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]);
-    out[5] = vz + h6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]);
+    for (int i = 0; i < 3; i++) {
+        out[i] = s[i] + h6 * (s[3 + i] + 2.0 * q2[3 + i] + 2.0 * q3[3 + i] + q4[3 + i]);
+    }
+    for (int i = 0; i < 3; i++) {
+        out[3 + i] = s[3 + i] + h6 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+    }
 }

@@ -152,14 +152,11 @@ def _build_satellite(mission: Any, args: argparse.Namespace) -> tuple[Any, Any]:
 
 
 def _build_simulator(mission: Any, six_dof: bool, end_time: float | None) -> Any:
+    from .flight import FlightError, build_simulator
     try:
-        if six_dof:
-            from .sim.launcher import RigidLauncher
-            return RigidLauncher(mission, end_time=end_time)
-        from .simulator import Simulator
-        return Simulator(mission, end_time=end_time)
-    except ValueError as e:
-        raise UserError(f"mission: {e}") from None
+        return build_simulator(mission, six_dof, end_time)
+    except FlightError as e:
+        raise UserError(str(e)) from None
 
 
 def _link_options(args: argparse.Namespace, quiet: bool, six_dof: bool = False,

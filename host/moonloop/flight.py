@@ -116,7 +116,7 @@ def fly_mission(mission: Any, link: str = "sil", model: str = "auto",
     """Fly `mission` over `link`; see the module docstring."""
     from . import debris
     six = six_dof_of(mission, model)
-    sim = _simulator(mission, six, end_time)
+    sim = build_simulator(mission, six, end_time)
     recorder = MemoryRecorder(keep_states)
     # A state row each step only when something reads it: the states kept,
     # or the 6-DOF error columns' statistics (the 3-DOF rows have none).
@@ -148,7 +148,10 @@ def fly_mission(mission: Any, link: str = "sil", model: str = "auto",
                   recorder.rows, wall, result.stats.steps, name, sim.state_row(), known)
 
 
-def _simulator(mission: Any, six: bool, end_time: float | None) -> Any:
+def build_simulator(mission: Any, six: bool, end_time: float | None) -> Any:
+    """The vehicle model a mission flies: the rigid-body launcher (six) or
+    the 3-DOF point mass. A mission the model refuses is a FlightError
+    ("mission: ...")."""
     try:
         if six:
             from .sim.launcher import RigidLauncher

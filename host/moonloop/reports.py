@@ -96,6 +96,17 @@ def new_run_dir(out: pathlib.Path, run_id: str) -> pathlib.Path:
     raise ReportError(f"{out}: too many runs named {run_id}")
 
 
+def fmt_or_dash(value: Any, spec: str) -> str:
+    """A summary value for a report line: "-" when absent, as it is when the
+    format does not fit it."""
+    if value is None:
+        return "-"
+    try:
+        return format(value, spec)
+    except (TypeError, ValueError):
+        return str(value)
+
+
 def _cell(value: Any) -> str:
     return "%.12g" % value if isinstance(value, float) else str(value)
 

@@ -424,14 +424,7 @@ class Runner:
                 self._collect_wall(book, wall0 + (data.T + dt - t_first), wall0, t_first)
             else:
                 self._collect_virtual(book, key if up is not None else None, data.T, up_delays)
-            applied = book.take_effect(data.T)
-            for a in applied:
-                if not a.ctrl.is_unit:
-                    stats.not_unit += 1
-                sim.apply(a.ctrl)
-                stats.steps += 1
-                self._last_good_t = a.key
-                self._last_good_text = a.ctrl.tt_text
+            applied = self._apply_taken(book.take_effect(data.T))
             row = sim.state_row()
             row.update(_current_columns(book))
             row.update(book.columns(data.T, applied))
@@ -484,6 +477,18 @@ class Runner:
         self._strays.kinds[kind] = self._strays.kinds.get(kind, 0) + 1
         self._log_stray(block, f"discarded {kind} CTRL Tt={ctrl.tt_text}")
         return None
+
+    def _apply_taken(self, taken: list) -> list:
+        """The deadline clock's commands that take effect now, applied in
+        order and counted (the CTRL-driven loops' one bookkeeping)."""
+        for a in taken:
+            if not a.ctrl.is_unit:
+                self.stats.not_unit += 1
+            self.sim.apply(a.ctrl)
+            self.stats.steps += 1
+            self._last_good_t = a.key
+            self._last_good_text = a.ctrl.tt_text
+        return taken
 
     def _arrive(self, book: "CommandBook[Ctrl]", ctrl: Ctrl, at_t: float) -> None:
         key = _tt_key(ctrl.tt_text)
@@ -646,14 +651,7 @@ class Runner:
                     ctrl = self._deadline_ctrl(block, book)
                     if ctrl is not None:
                         self._arrive(book, ctrl, box_t)
-                for a in book.take_effect(box_t):
-                    if not a.ctrl.is_unit:
-                        stats.not_unit += 1
-                    sim.apply(a.ctrl)
-                    stats.steps += 1
-                    self._last_good_t = a.key
-                    self._last_good_text = a.ctrl.tt_text
-                    applied.append(a)
+                applied += self._apply_taken(book.take_effect(box_t))
                 if sim.advance():
                     break
             self._close_strays()

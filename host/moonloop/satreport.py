@@ -9,14 +9,7 @@ import math
 import pathlib
 from typing import Any
 
-
-def _fmt(value: Any, spec: str) -> str:
-    if value is None:
-        return "-"
-    try:
-        return format(value, spec)
-    except (TypeError, ValueError):
-        return str(value)
+from .reports import fmt_or_dash
 
 
 def short_lines(summary: dict) -> list[str]:
@@ -30,19 +23,19 @@ def short_lines(summary: dict) -> list[str]:
     p = summary.get("pointing_error_deg")
     if isinstance(p, dict):
         lines.append(f"  pointing error (camera +Y to nadir, after detumbling): max "
-                     f"{_fmt(p.get('max'), '.3f')}, rms {_fmt(p.get('rms'), '.3f')}, p99 "
-                     f"{_fmt(p.get('p99'), '.3f')} deg; longest under "
-                     f"{_fmt(p.get('threshold_deg'), 'g')} deg: {_fmt(p.get('longest_under_s'), '.1f')} s "
-                     f"(camera needs {_fmt(p.get('required_hold_s'), 'g')} s: "
+                     f"{fmt_or_dash(p.get('max'), '.3f')}, rms {fmt_or_dash(p.get('rms'), '.3f')}, p99 "
+                     f"{fmt_or_dash(p.get('p99'), '.3f')} deg; longest under "
+                     f"{fmt_or_dash(p.get('threshold_deg'), 'g')} deg: {fmt_or_dash(p.get('longest_under_s'), '.1f')} s "
+                     f"(camera needs {fmt_or_dash(p.get('required_hold_s'), 'g')} s: "
                      f"{'met' if (p.get('longest_under_s') or 0) >= (p.get('required_hold_s') or 14) else 'not met'})")
     else:
         lines.append("  pointing error: none (never detumbled)")
     orb = summary.get("orbit") or {}
-    lines.append(f"  orbits flown {_fmt(summary.get('orbits_flown'), '.2f')}, min perigee "
-                 f"{_fmt(summary.get('min_perigee_km'), '.1f')} km, min altitude "
-                 f"{_fmt(summary.get('min_altitude_km'), '.1f')} km; final orbit "
-                 f"{_fmt((orb.get('perigee_altitude_m') or math.nan) / 1e3, '.1f')} x "
-                 f"{_fmt((orb.get('apogee_altitude_m') or math.nan) / 1e3, '.1f')} km")
+    lines.append(f"  orbits flown {fmt_or_dash(summary.get('orbits_flown'), '.2f')}, min perigee "
+                 f"{fmt_or_dash(summary.get('min_perigee_km'), '.1f')} km, min altitude "
+                 f"{fmt_or_dash(summary.get('min_altitude_km'), '.1f')} km; final orbit "
+                 f"{fmt_or_dash((orb.get('perigee_altitude_m') or math.nan) / 1e3, '.1f')} x "
+                 f"{fmt_or_dash((orb.get('apogee_altitude_m') or math.nan) / 1e3, '.1f')} km")
     life = summary.get("lifetime_days")
     beyond = summary.get("lifetime_beyond_days")
     lines.append("  predicted lifetime (perigee to 99.99 km): "
@@ -143,7 +136,7 @@ def _ground_track(run_dir: pathlib.Path, cols: dict[str, Any], summary: dict
     ax.set_aspect(1.0)
     ax.set_xlabel("longitude (deg, east)")
     ax.set_ylabel("latitude (deg)")
-    ax.set_title(f"ground track, {_fmt(summary.get('orbits_flown'), '.2f')} orbits: "
+    ax.set_title(f"ground track, {fmt_or_dash(summary.get('orbits_flown'), '.2f')} orbits: "
                  f"{summary.get('mission')} ({summary.get('link')})\n"
                  "coastlines: Natural Earth 1:50m", fontsize=9)
     ax.grid(True, alpha=0.3)

@@ -12,6 +12,7 @@ import time
 from typing import Any, Callable, Sequence
 
 from . import protocol, reports
+from .reports import fmt_or_dash
 from .runner import RunOptions, RunResult, Runner, latency_summary
 from .transports.base import Link
 
@@ -250,7 +251,7 @@ def run_session(mission: Any, sim: Any, link: Link,
 def short_report(summary: dict, run_dir: pathlib.Path) -> list[str]:
     """The lines `moonloop run` and `make run` print."""
     lines = [f"mission {_one_line(summary.get('mission'))} over {summary.get('link')}: "
-             f"{summary.get('outcome', '?')} at T = {_fmt(summary.get('t_end_s'), '.2f')} s"
+             f"{summary.get('outcome', '?')} at T = {fmt_or_dash(summary.get('t_end_s'), '.2f')} s"
              f" ({summary.get('status')})"]
     if summary.get("error"):
         lines.append(f"  stopped: {summary['error']}")
@@ -269,20 +270,20 @@ def short_report(summary: dict, run_dir: pathlib.Path) -> list[str]:
 
 def _launch_lines(summary: dict, lines: list[str]) -> None:
     apogee = summary.get("apogee_m")
-    lines.append(f"  apogee {_fmt(apogee and apogee / 1e3, '.2f')} km, max altitude "
-                 f"{_fmt(_km(summary.get('max_altitude_m')), '.2f')} km, "
-                 f"max speed {_fmt(summary.get('max_speed_m_s'), '.1f')} m/s")
+    lines.append(f"  apogee {fmt_or_dash(apogee and apogee / 1e3, '.2f')} km, max altitude "
+                 f"{fmt_or_dash(_km(summary.get('max_altitude_m')), '.2f')} km, "
+                 f"max speed {fmt_or_dash(summary.get('max_speed_m_s'), '.1f')} m/s")
     events = summary.get("events") or []
     stage_events = [e for e in events if e.get("name") in ("burnout", "separation", "ignition")]
     if stage_events:
         lines.append("  staging: " + ", ".join(
-            f"{e['name']} {_fmt(e.get('t'), '.2f')} s" for e in stage_events))
+            f"{e['name']} {fmt_or_dash(e.get('t'), '.2f')} s" for e in stage_events))
     orbit = summary.get("orbit")
     if orbit:
-        lines.append(f"  orbit: perigee {_fmt(_km(orbit.get('perigee_altitude_m')), '.1f')} km, "
-                     f"apogee {_fmt(_km(orbit.get('apogee_altitude_m')), '.1f')} km, "
-                     f"period {_fmt(orbit.get('period_s'), '.1f')} s, inclination "
-                     f"{_fmt(orbit.get('inclination_deg'), '.2f')} deg")
+        lines.append(f"  orbit: perigee {fmt_or_dash(_km(orbit.get('perigee_altitude_m')), '.1f')} km, "
+                     f"apogee {fmt_or_dash(_km(orbit.get('apogee_altitude_m')), '.1f')} km, "
+                     f"period {fmt_or_dash(orbit.get('period_s'), '.1f')} s, inclination "
+                     f"{fmt_or_dash(orbit.get('inclination_deg'), '.2f')} deg")
     else:
         lines.append("  orbit: none")
     verdict = summary.get("n_prize")
@@ -313,14 +314,14 @@ def _clock_lines(summary: dict) -> list[str]:
     clock = summary.get("clock") or {}
     if clock.get("mode") == "deadline":
         lat = clock.get("latency") or {}
-        median = _fmt(lat.get("median_ms"), ".3f")
+        median = fmt_or_dash(lat.get("median_ms"), ".3f")
         lines.append(
             f"  clock deadline ({clock.get('link_clock')}, deadline "
-            f"{_fmt(clock.get('deadline_ms'), 'g')} ms, late CTRLs {clock.get('late_policy')}): "
+            f"{fmt_or_dash(clock.get('deadline_ms'), 'g')} ms, late CTRLs {clock.get('late_policy')}): "
             f"{clock.get('on_time', 0)} on time, {clock.get('late', 0)} late, "
             f"{clock.get('lost', 0)} lost; {clock.get('held_steps', 0)} of "
             f"{clock.get('steps', 0)} steps held, worst held age "
-            f"{_fmt(clock.get('worst_held_age_ms'), '.1f')} ms; median latency {median} ms")
+            f"{fmt_or_dash(clock.get('worst_held_age_ms'), '.1f')} ms; median latency {median} ms")
     pacing = summary.get("pacing") or {}
     if pacing.get("paced"):
         if pacing.get("flagged"):
@@ -340,10 +341,3 @@ def _km(metres: Any) -> Any:
     return metres / 1e3 if isinstance(metres, (int, float)) else None
 
 
-def _fmt(value: Any, spec: str) -> str:
-    if value is None:
-        return "-"
-    try:
-        return format(value, spec)
-    except (TypeError, ValueError):
-        return str(value)

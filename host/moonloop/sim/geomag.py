@@ -99,21 +99,6 @@ def check_date(when: dt.datetime) -> None:
                          "2030-01-01): the geomagnetic field is not defined there")
 
 
-def dipole_moment_direction(when: dt.datetime) -> np.ndarray:
-    """The unit vector of the centred dipole's magnetic moment (planet-fixed)
-    from IGRF-14's degree-1 coefficients at the date (it points to the south
-    geomagnetic pole: m ~ (g11, h11, g10), all of which ~ -)."""
-    from ppigrf.ppigrf import read_shc
-    with contextlib.redirect_stdout(io.StringIO()):
-        g, h = read_shc()
-    w = _naive(when)
-    index = g.index.union([w])
-    g = g.reindex(index).groupby(index).first().interpolate(method="time").loc[w]
-    h = h.reindex(index).groupby(index).first().interpolate(method="time").loc[w]
-    m = np.array([g[(1, 1)], h[(1, 1)], g[(1, 0)]], float)
-    return m / math.sqrt(float(m @ m))
-
-
 def dipole_coefficients(when: dt.datetime) -> np.ndarray:
     """IGRF-14's degree-1 coefficients (g11, h11, g10) at the date, tesla."""
     from ppigrf.ppigrf import read_shc
