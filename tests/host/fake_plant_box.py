@@ -25,6 +25,7 @@ import os
 import re
 import select
 import sys
+from typing import Any
 
 TERMINATORS = re.compile(rb"[\x00\n]")
 
@@ -86,16 +87,12 @@ class Box:
         self.last_t_us = t_us
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--sensors", type=descriptor, required=True)
-    parser.add_argument("--readback", type=descriptor, required=True)
-    parser.add_argument("--log")
-    parser.add_argument("--mode", default="normal")
-    args = parser.parse_args()
-    box = Box(args.readback, args.mode, args.log)
+def serve(box: Any, sensors: int) -> int:
+    """The TICK/ACT loop of a fake box: DATA bytes on stdin go to
+    box.on_stdin, each TICK line on the sensor descriptor to box.on_tick;
+    0 when the host closes the clock, 4 when nobody drives the box."""
     sensor_buffer = b""
-    inputs = [0, args.sensors]
+    inputs = [0, sensors]
     while inputs:
         ready, _, _ = select.select(inputs, [], [], 30.0)
         if not ready:
@@ -103,7 +100,7 @@ def main() -> int:
         for fd in ready:
             data = os.read(fd, 65536)
             if not data:
-                if fd == args.sensors:
+                if fd == sensors:
                     return 0              # the host closed the clock
                 inputs.remove(fd)
                 continue
@@ -116,6 +113,17 @@ def main() -> int:
                 if line.startswith(b"TICK,"):
                     box.on_tick(line)
     return 0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--sensors", type=descriptor, required=True)
+    parser.add_argument("--readback", type=descriptor, required=True)
+    parser.add_argument("--log")
+    parser.add_argument("--mode", default="normal")
+    args = parser.parse_args()
+    box = Box(args.readback, args.mode, args.log)
+    return serve(box, args.sensors)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,6 @@ import argparse
 import datetime as dt
 import os
 import re
-import select
 import sys
 
 import numpy as np
@@ -34,13 +33,9 @@ from moonloop import frames, protocol
 from moonloop.sim import geomag, quaternion
 from moonloop.sim.satlaw import CrossProductLaw, GyroFieldModelBox
 
+from fake_plant_box import descriptor, serve  # this folder: the same TICK/ACT loop
+
 TERMINATORS = re.compile(rb"[\x00\n]")
-
-
-def descriptor(text: str) -> int:
-    if not text.startswith("fd:") or not text[3:].isdigit():
-        raise argparse.ArgumentTypeError(f"expected fd:N, got {text!r}")
-    return int(text[3:])
 
 
 class SatBox:
@@ -98,28 +93,7 @@ def main() -> int:
     q0 = np.array([float(v) for v in args.q0.split(",")])
     dipole = np.array([float(v) for v in args.dipole.split(",")]) if args.dipole else None
     box = SatBox(args.readback, q0 / np.linalg.norm(q0), args.gain, dipole)
-    sensor_buffer = b""
-    inputs = [0, args.sensors]
-    while inputs:
-        ready, _, _ = select.select(inputs, [], [], 30.0)
-        if not ready:
-            return 4
-        for fd in ready:
-            data = os.read(fd, 65536)
-            if not data:
-                if fd == args.sensors:
-                    return 0
-                inputs.remove(fd)
-                continue
-            if fd == 0:
-                box.on_stdin(data)
-                continue
-            sensor_buffer += data
-            while b"\n" in sensor_buffer:
-                line, sensor_buffer = sensor_buffer.split(b"\n", 1)
-                if line.startswith(b"TICK,"):
-                    box.on_tick(line)
-    return 0
+    return serve(box, args.sensors)
 
 
 if __name__ == "__main__":
