@@ -34,6 +34,8 @@
 #include "control/law.h"
 #include "proto/proto.h"
 
+#include "bench_uart.h"
+
 #define CYCLES_BUF 600u
 
 static uint8_t s_buf[CYCLES_BUF];
@@ -48,25 +50,12 @@ static volatile uint8_t s_sink;
 
 static void uart_put(uint8_t byte)
 {
-    while (!(UCSR0A & _BV(UDRE0))) {
-    }
-    UDR0 = byte;
+    bench_uart_put(byte);
 }
 
 static uint16_t uart_block(void)
 {
-    uint16_t n = 0;
-    for (;;) {
-        while (!(UCSR0A & _BV(RXC0))) {
-        }
-        const uint8_t byte = UDR0;
-        if (byte == 0u) {
-            return n;
-        }
-        if (n < CYCLES_BUF) {
-            s_buf[n++] = byte;
-        }
-    }
+    return bench_uart_block(s_buf, CYCLES_BUF);
 }
 
 static bool sink_ram(void *ctx, uint8_t byte)

@@ -54,6 +54,8 @@
 #include "drivers/lis331hh.h"
 #include "proto/proto.h"
 
+#include "bench_uart.h"
+
 #define TICK_BUF 600u
 #define TICK_DT_S ((float)LAUNCHER_TICK_US * 1e-6f)
 
@@ -69,25 +71,12 @@ static void uart_put(uint8_t byte)
     /* nothing of the work moves across the bracket: its outputs are
      * static, and this clobbers memory */
     __asm__ __volatile__("" ::: "memory");
-    while (!(UCSR0A & _BV(UDRE0))) {
-    }
-    UDR0 = byte;
+    bench_uart_put(byte);
 }
 
 static uint16_t uart_block(void)
 {
-    uint16_t n = 0;
-    for (;;) {
-        while (!(UCSR0A & _BV(RXC0))) {
-        }
-        const uint8_t byte = UDR0;
-        if (byte == 0u) {
-            return n;
-        }
-        if (n < TICK_BUF) {
-            s_buf[n++] = byte;
-        }
-    }
+    return bench_uart_block(s_buf, TICK_BUF);
 }
 
 static void feed_all(const uint8_t *text, uint16_t n)
