@@ -170,34 +170,43 @@ static void test_too_long_inside_a_digit_run_agrees(void **state)
     }
 }
 
+/* One to three samples in a row, each mutated: characters replaced,
+ * inserted or deleted among those numbers, separators and terminators are
+ * made of, each block ended by a nul or a newline; returns the length. */
+static size_t mutated_blocks(uint32_t *seed, uint8_t *text, size_t cap)
+{
+    static const char k_alphabet[] = "0123456789.eE+-, \t;\nNaD";
+    size_t len = 0;
+    const int blocks = 1 + (int)(next_random(seed) % 3u);
+    for (int b = 0; b < blocks; b++) {
+        const char *src = k_data_samples[next_random(seed) %
+                                         (sizeof k_data_samples / sizeof k_data_samples[0])];
+        const size_t n = strlen(src);
+        for (size_t i = 0; i < n && len < cap - 4; i++) {
+            const uint32_t r = next_random(seed) % 400u;
+            const uint8_t other = (uint8_t)k_alphabet[next_random(seed) % (sizeof k_alphabet - 1)];
+            if (r == 0) {
+                continue; /* deleted */
+            }
+            if (r == 1) {
+                text[len++] = other; /* inserted */
+            }
+            text[len++] = r == 2 ? other : (uint8_t)src[i];
+        }
+        text[len++] = (next_random(seed) & 1u) ? '\0' : '\n';
+    }
+    return len;
+}
+
 /* Mutated: characters replaced, inserted or deleted among those numbers,
  * separators and terminators are made of, several blocks in a row. */
 static void test_mutations_agree(void **state)
 {
     (void)state;
-    static const char k_alphabet[] = "0123456789.eE+-, \t;\nNaD";
     uint32_t seed = 2026u;
     for (int round = 0; round < 20000; round++) {
         uint8_t text[1600];
-        size_t len = 0;
-        const int blocks = 1 + (int)(next_random(&seed) % 3u);
-        for (int b = 0; b < blocks; b++) {
-            const char *src = k_data_samples[next_random(&seed) %
-                                             (sizeof k_data_samples / sizeof k_data_samples[0])];
-            const size_t n = strlen(src);
-            for (size_t i = 0; i < n && len < sizeof text - 4; i++) {
-                const uint32_t r = next_random(&seed) % 400u;
-                const uint8_t other = (uint8_t)k_alphabet[next_random(&seed) % (sizeof k_alphabet - 1)];
-                if (r == 0) {
-                    continue; /* deleted */
-                }
-                if (r == 1) {
-                    text[len++] = other; /* inserted */
-                }
-                text[len++] = r == 2 ? other : (uint8_t)src[i];
-            }
-            text[len++] = (next_random(&seed) & 1u) ? '\0' : '\n';
-        }
+        const size_t len = mutated_blocks(&seed, text, sizeof text);
         const uint32_t mask = (next_random(&seed) & 1u) ? PROTO_DATA_ALL
                                                         : (next_random(&seed) & PROTO_DATA_ALL);
         run_both(text, len, mask);
@@ -254,7 +263,6 @@ static void run_quiet(const uint8_t *text, size_t len, uint32_t mask, uint8_t fi
 static void test_quiet_fields_agree(void **state)
 {
     (void)state;
-    static const char k_alphabet[] = "0123456789.eE+-, \t;\nNaD";
     static const uint8_t k_ranges[][2] = {{0xFFu, 0u}, {1u, PROTO_DATA_EA - 1u}, {0u, 0xFFu}};
     uint32_t seed = 77u;
     for (size_t s = 0; s < sizeof k_data_samples / sizeof k_data_samples[0]; s++) {
@@ -266,25 +274,7 @@ static void test_quiet_fields_agree(void **state)
     }
     for (int round = 0; round < 20000; round++) {
         uint8_t text[1600];
-        size_t len = 0;
-        const int blocks = 1 + (int)(next_random(&seed) % 3u);
-        for (int b = 0; b < blocks; b++) {
-            const char *src = k_data_samples[next_random(&seed) %
-                                             (sizeof k_data_samples / sizeof k_data_samples[0])];
-            const size_t n = strlen(src);
-            for (size_t i = 0; i < n && len < sizeof text - 4; i++) {
-                const uint32_t r = next_random(&seed) % 400u;
-                const uint8_t other = (uint8_t)k_alphabet[next_random(&seed) % (sizeof k_alphabet - 1)];
-                if (r == 0) {
-                    continue;
-                }
-                if (r == 1) {
-                    text[len++] = other;
-                }
-                text[len++] = r == 2 ? other : (uint8_t)src[i];
-            }
-            text[len++] = (next_random(&seed) & 1u) ? '\0' : '\n';
-        }
+        const size_t len = mutated_blocks(&seed, text, sizeof text);
         const uint32_t mask = (next_random(&seed) & 1u) ? PROTO_DATA_ALL
                                                         : (next_random(&seed) & PROTO_DATA_ALL);
         const size_t pick = next_random(&seed) % 4u;
