@@ -14,6 +14,8 @@
  *   R  proto_feed_run in pieces of up to 64 bytes, the guidance's mask and
  *      the shell's quiet fields (as its main loop feeds it from the RX ring)
  *   C  proto_feed_run in pieces of up to 64 bytes, no field converted
+ *   K  as C with every field after T quiet (the field loop alone)
+ *   V  as R with every field after T quiet (the loop and the conversions)
  *   T  sinf and cosf of one angle
  *   I  parse an INIT untimed and keep its guidance parameters
  *   D  parse a DATA untimed, then time guidance_direction
@@ -125,6 +127,23 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
     case 'R':
         set_guidance_fields();
         proto_set_quiet_fields(&s_parser, 1u, 10u); /* as the shell: events at T and eA on */
+        uart_put('S');
+        feed_runs(text, n);
+        uart_put(0);
+        break;
+    case 'K':
+        /* proto_feed_run with no field converted and every field after T
+         * quiet: the field loop alone */
+        proto_set_data_fields(&s_parser, 0u);
+        proto_set_quiet_fields(&s_parser, 1u, PROTO_DATA_FIELDS - 1u);
+        uart_put('S');
+        feed_runs(text, n);
+        uart_put(0);
+        break;
+    case 'V':
+        /* as R with every field after T quiet: the loop and the conversions */
+        set_guidance_fields();
+        proto_set_quiet_fields(&s_parser, 1u, PROTO_DATA_FIELDS - 1u);
         uart_put('S');
         feed_runs(text, n);
         uart_put(0);

@@ -619,21 +619,25 @@ static uint8_t digit_run(proto_parser *p, const uint8_t *bytes, uint8_t i, uint8
 #endif
 
 #if PROTO_WITH_FAST_FIELDS
-/* A number field from bytes[i] on, as feed_fast() would take it byte by
- * byte: the spaces before the number, its sign, its digits (into the
- * mantissa when the field is converted), its dot, its exponent. The
- * number's state stays in registers; the loop stops at the first byte
- * feed_fast() would not take without an event (the comma after the number,
- * or anything for the grammar). Bounded by n and by the block's length
- * limit (each byte of the fast path needs length < PROTO_BLOCK_MAX - 1
- * before it), as digit_run(). Byte by byte through proto_feed() the bytes
- * that are not digits took about 200 cycles each. */
+/* Number fields from bytes[i] on, as feed_fast() would take them byte by
+ * byte: the spaces before a number, its sign, its digits (into the
+ * mantissa when the field is converted), its dot, its exponent, the comma
+ * after it, and on into the next field while the fields are quiet. The
+ * number's state stays in registers, and each part of the grammar has a
+ * loop of its own, so that a byte costs what its part needs (a checked
+ * digit about 10 cycles on the AVR) and a comma only the field
+ * bookkeeping. The run stops at the first byte feed_fast() would not take
+ * without an event (the comma after a loud field's number, or anything for
+ * the grammar). Bounded by n and by the block's length limit (each byte of
+ * the fast path needs length < PROTO_BLOCK_MAX - 1 before it), as
+ * digit_run(). */
 __attribute__((noinline)) static uint8_t field_run(proto_parser *p, const uint8_t *bytes,
                                                   uint8_t i, uint8_t n, proto_event *event)
 {
     const uint16_t room = (uint16_t)(PROTO_BLOCK_MAX - 1u - p->length);
     const uint8_t end = (uint16_t)(n - i) > room ? (uint8_t)(i + room) : n;
-    uint8_t start = i;
+    const uint8_t *q = bytes + i;
+    const uint8_t *const stop = bytes + end;
     bool convert = p->convert;
     uint8_t fast = p->fast;
     uint8_t stage = p->num.stage;
@@ -641,126 +645,185 @@ __attribute__((noinline)) static uint8_t field_run(proto_parser *p, const uint8_
     int16_t exp_value = p->num.exp_value;
     uint32_t mantissa = p->num.mantissa;
     int16_t exp10 = p->num.exp10;
+    uint8_t c;
+    uint8_t digit;
     *event = PROTO_EV_NONE;
-    while (i < end) {
-        if (fast == FAST_CHECK) {
-            /* most bytes of a checked field: a tight loop over its digits */
-            while ((uint8_t)(bytes[i] - '0') < 10u) {
-                if (++i >= end) {
-                    break;
-                }
-            }
-            if (i >= end) {
-                break;
-            }
+    switch (fast) {
+    case FAST_LEAD: goto lead;
+    case FAST_SIGNED: goto first_digit;
+    case FAST_CHECK: goto checked;
+    case FAST_INT: goto integer;
+    case FAST_FRAC: goto fraction;
+    case FAST_EXP: goto exponent;
+    default: goto out;
+    }
+
+lead: /* FAST_LEAD: spaces, then a sign or the first digit */
+    while (q < stop && *q == ' ') {
+        q++;
+    }
+    if (q >= stop) {
+        goto out;
+    }
+    c = *q;
+    if (c == '-' || c == '+') {
+        flags |= c == '-' ? NUM_F_CHARS | NUM_F_NEG : NUM_F_CHARS;
+        stage = NS_SIGNED;
+        fast = FAST_SIGNED;
+        q++;
+    }
+first_digit: /* FAST_LEAD or FAST_SIGNED: the number's first digit */
+    if (q >= stop || (digit = (uint8_t)(*q - '0')) >= 10u) {
+        goto out;
+    }
+    q++;
+    stage = NS_INT;
+    flags |= NUM_F_DIGITS | NUM_F_CHARS;
+    mantissa = digit;
+    if (convert) {
+        fast = FAST_INT;
+        goto integer;
+    }
+    fast = FAST_CHECK;
+
+checked: /* FAST_CHECK: digits seen, in NS_INT or NS_FRAC; nothing kept */
+    while (q < stop && (uint8_t)(*q - '0') < 10u) {
+        q++;
+    }
+    if (q >= stop) {
+        goto out;
+    }
+    c = *q;
+    if (c == ',') {
+        goto comma;
+    }
+    if (c == '.' && stage == NS_INT) {
+        stage = NS_FRAC;
+        q++;
+        goto checked;
+    }
+    goto exponent_mark;
+
+integer: /* FAST_INT: integer digits into the mantissa (no library multiply) */
+    while (q < stop && (digit = (uint8_t)(*q - '0')) < 10u) {
+        if (mantissa < NUM_MANTISSA_LIMIT) {
+            mantissa = (mantissa << 3) + (mantissa << 1) + digit;
+        } else {
+            exp10++; /* a dropped integer digit still scales the value */
         }
-        const uint8_t c = bytes[i];
-        const uint8_t digit = (uint8_t)(c - '0');
-        if (c == ',') {
-            /* the end of a complete number of a DATA, as fast_comma() takes it */
-            if (!(fast == FAST_CHECK || fast == FAST_INT || fast == FAST_FRAC ||
-                  (fast == FAST_EXP && stage == NS_EXP_DIGITS)) ||
-                p->block != PROTO_BLOCK_DATA || p->field >= PROTO_DATA_FIELDS) {
-                break;
+        q++;
+    }
+    if (q >= stop) {
+        goto out;
+    }
+    c = *q;
+    if (c == ',') {
+        goto comma;
+    }
+    if (c == '.') { /* FAST_INT is always NS_INT */
+        stage = NS_FRAC;
+        fast = FAST_FRAC;
+        q++;
+        goto fraction;
+    }
+    goto exponent_mark;
+
+fraction: /* FAST_FRAC: fraction digits into the mantissa */
+    while (q < stop && (digit = (uint8_t)(*q - '0')) < 10u) {
+        if (mantissa < NUM_MANTISSA_LIMIT) {
+            mantissa = (mantissa << 3) + (mantissa << 1) + digit;
+            exp10--;
+        }
+        q++;
+    }
+    if (q >= stop) {
+        goto out;
+    }
+    c = *q;
+    if (c == ',') {
+        goto comma;
+    }
+
+exponent_mark: /* after digits: an e or E starts the exponent, else the grammar */
+    if (c != 'e' && c != 'E') {
+        goto out;
+    }
+    stage = NS_EXP;
+    fast = FAST_EXP;
+    q++;
+
+exponent: /* FAST_EXP: the exponent's sign and digits */
+    while (q < stop) {
+        c = *q;
+        digit = (uint8_t)(c - '0');
+        if (digit < 10u) {
+            flags |= NUM_F_EXP_DIGITS;
+            if (exp_value < NUM_EXP_LIMIT) {
+                exp_value = (int16_t)(exp_value * 10 + digit);
             }
-            p->fast = fast;
+            stage = NS_EXP_DIGITS;
+        } else if ((c == '-' || c == '+') && stage == NS_EXP) {
+            if (c == '-') {
+                flags |= NUM_F_EXP_NEG;
+            }
+            stage = NS_EXP_SIGNED;
+        } else if (c == ',' && stage == NS_EXP_DIGITS) {
+            goto comma;
+        } else {
+            goto out;
+        }
+        q++;
+    }
+    goto out;
+
+comma: /* the end of a complete number of a DATA, as fast_comma() takes it */
+    if (p->block != PROTO_BLOCK_DATA || p->field >= PROTO_DATA_FIELDS) {
+        goto out;
+    }
+    {
+        const uint8_t done = p->field;
+        if (convert) {
             p->num.stage = stage;
             p->num.flags = flags;
             p->num.exp_value = exp_value;
             p->num.mantissa = mantissa;
             p->num.exp10 = exp10;
-            p->length = (uint16_t)(p->length + (uint8_t)(i - start));
-            (void)fast_comma(p);
-            start = ++i;
+            float value;
+            (void)proto_num_finish(&p->num, &value); /* complete: checked above */
+            p->msg.data.f[done] = value;
+        }
+        p->field_done = done;
+        p->field = (uint8_t)(done + 1u);
+        /* the next field started in registers, as start_field() would */
+        const uint32_t left = p->fields_left;
+        convert = (left & 1u) != 0u;
+        p->fields_left = left >> 1;
+        fast = FAST_LEAD;
+        stage = NS_LEAD;
+        flags = 0;
+        exp_value = 0;
+        mantissa = 0;
+        exp10 = 0;
+        q++;
 #if PROTO_WITH_QUIET
-            const uint8_t done = p->field_done;
-            if (done < p->quiet_first || done > p->quiet_last) {
-                *event = PROTO_EV_FIELD;
-                return i;
-            }
-#else
-            *event = PROTO_EV_FIELD;
-            return i;
+        if (done >= p->quiet_first && done <= p->quiet_last) {
+            goto lead; /* a quiet field: on into the next one */
+        }
 #endif
-            /* a quiet field: on into the next one (fast_comma reset it) */
-            convert = p->convert;
-            fast = FAST_LEAD;
-            stage = p->num.stage;
-            flags = p->num.flags;
-            exp_value = p->num.exp_value;
-            mantissa = p->num.mantissa;
-            exp10 = p->num.exp10;
-            continue;
-        }
-        if (fast == FAST_CHECK) {
-            if (c == '.' && stage == NS_INT) {
-                stage = NS_FRAC;
-            } else if (c == 'e' || c == 'E') {
-                stage = NS_EXP;
-                fast = FAST_EXP;
-            } else {
-                break;
-            }
-        } else if (fast == FAST_INT || fast == FAST_FRAC) {
-            if (digit < 10u) {
-                /* proto_num_take_digit on locals: no library multiply */
-                if (mantissa < NUM_MANTISSA_LIMIT) {
-                    mantissa = (mantissa << 3) + (mantissa << 1) + digit;
-                    if (fast == FAST_FRAC) {
-                        exp10--;
-                    }
-                } else if (fast == FAST_INT) {
-                    exp10++;
-                }
-            } else if (c == '.' && stage == NS_INT) {
-                stage = NS_FRAC;
-                fast = FAST_FRAC;
-            } else if (c == 'e' || c == 'E') {
-                stage = NS_EXP;
-                fast = FAST_EXP;
-            } else {
-                break;
-            }
-        } else if (fast == FAST_EXP) {
-            if (digit < 10u) {
-                flags |= NUM_F_EXP_DIGITS;
-                if (exp_value < NUM_EXP_LIMIT) {
-                    exp_value = (int16_t)(exp_value * 10 + digit);
-                }
-                stage = NS_EXP_DIGITS;
-            } else if ((c == '-' || c == '+') && stage == NS_EXP) {
-                if (c == '-') {
-                    flags |= NUM_F_EXP_NEG;
-                }
-                stage = NS_EXP_SIGNED;
-            } else {
-                break;
-            }
-        } else if (digit < 10u) {
-            /* FAST_LEAD or FAST_SIGNED: the number's first digit */
-            stage = NS_INT;
-            flags |= NUM_F_DIGITS | NUM_F_CHARS;
-            mantissa = digit;
-            fast = convert ? FAST_INT : FAST_CHECK;
-        } else if (fast == FAST_LEAD && c == ' ') {
-            /* a space before the number */
-        } else if (fast == FAST_LEAD && (c == '-' || c == '+')) {
-            flags |= c == '-' ? NUM_F_CHARS | NUM_F_NEG : NUM_F_CHARS;
-            stage = NS_SIGNED;
-            fast = FAST_SIGNED;
-        } else {
-            break;
-        }
-        i++;
+        *event = PROTO_EV_FIELD;
     }
+
+out:
     p->fast = fast;
+    p->convert = convert;
     p->num.stage = stage;
     p->num.flags = flags;
     p->num.exp_value = exp_value;
     p->num.mantissa = mantissa;
     p->num.exp10 = exp10;
-    p->length = (uint16_t)(p->length + (uint8_t)(i - start));
-    return i;
+    const uint8_t last = (uint8_t)(q - bytes);
+    p->length = (uint16_t)(p->length + (uint8_t)(last - i));
+    return last;
 }
 
 #endif
