@@ -783,14 +783,8 @@ comma: /* the end of a complete number of a DATA, as fast_comma() takes it */
     {
         const uint8_t done = p->field;
         if (convert) {
-            p->num.stage = stage;
-            p->num.flags = flags;
-            p->num.exp_value = exp_value;
-            p->num.mantissa = mantissa;
-            p->num.exp10 = exp10;
-            float value;
-            (void)proto_num_finish(&p->num, &value); /* complete: checked above */
-            p->msg.data.f[done] = value;
+            /* complete and not NaN: what proto_num_finish gives for it */
+            p->msg.data.f[done] = proto_num_value(mantissa, exp10, exp_value, flags);
         }
         p->field_done = done;
         p->field = (uint8_t)(done + 1u);

@@ -11,8 +11,10 @@
 #ifndef PROTO_WITH_FAST_FIELDS
 #define PROTO_WITH_FAST_FIELDS 1 /* as proto.c */
 #endif
-#if defined(__AVR__) && PROTO_WITH_FAST_FIELDS
+#if defined(__AVR__)
 #include <avr/pgmspace.h>
+#endif
+#if defined(__AVR__) && PROTO_WITH_FAST_FIELDS
 static const float k_pow10[11] PROGMEM = {
     1e0f, 1e1f, 1e2f, 1e3f, 1e4f, 1e5f, 1e6f, 1e7f, 1e8f, 1e9f, 1e10f,
 };
@@ -138,6 +140,90 @@ bool proto_num_is_empty(const proto_num *n)
     return !(n->flags & NUM_F_CHARS);
 }
 
+/* 1: a number with a negative decimal exponent is scaled in 32-bit fixed
+ * point (num_scale_down: four 16 x 16 multiplies and one rounding to
+ * float, about 300 cycles on the AVR, within 0.6 eps); 0: by a float
+ * division per factor of 10^10 (about 550 cycles, within 1.1 eps), the
+ * smaller code the ATmega168 images keep. */
+#ifndef PROTO_WITH_FIXED_SCALE
+#define PROTO_WITH_FIXED_SCALE 1
+#endif
+
+#if PROTO_WITH_FIXED_SCALE
+/* 10^-k for k = 1..10 as a 32-bit fraction with its top bit set:
+ * 10^-k = k_tenth_frac[k-1] * 2^-(32 + k_tenth_shift[k-1]), rounded to
+ * nearest (at most 0.9 units of 2^-32 relative). */
+#if defined(__AVR__)
+static const uint32_t k_tenth_frac[10] PROGMEM = {
+#else
+static const uint32_t k_tenth_frac[10] = {
+#endif
+    0xCCCCCCCDu, 0xA3D70A3Du, 0x83126E98u, 0xD1B71759u, 0xA7C5AC47u,
+    0x8637BD06u, 0xD6BF94D6u, 0xABCC7712u, 0x89705F41u, 0xDBE6FECFu,
+};
+static const uint8_t k_tenth_shift[10] = {3, 6, 9, 13, 16, 19, 23, 26, 29, 33};
+#if defined(__AVR__)
+#define NUM_TENTH_FRAC(k) pgm_read_dword(&k_tenth_frac[(k)])
+#else
+#define NUM_TENTH_FRAC(k) k_tenth_frac[(k)]
+#endif
+
+static inline uint32_t num_mul_16(uint16_t a, uint16_t b)
+{
+    return (uint32_t)a * b;
+}
+
+/* The top 32 bits of a * b, truncated: four 16 x 16 -> 32 multiplies (the
+ * AVR's MUL, through libgcc's __umulhisi3), where a 64-bit product would
+ * be a long library call. On the AVR the halves come from a union: from
+ * shifts avr-gcc 5 no longer sees them as 16-bit and calls the 32 x 32
+ * multiply. */
+static uint32_t num_mul_high(uint32_t a, uint32_t b)
+{
+#if defined(__AVR__) /* little-endian: h[1] is the high half */
+    const union { uint32_t w; uint16_t h[2]; } ua = {a}, ub = {b};
+    const uint16_t a1 = ua.h[1], a0 = ua.h[0], b1 = ub.h[1], b0 = ub.h[0];
+#else
+    const uint16_t a1 = (uint16_t)(a >> 16), a0 = (uint16_t)a;
+    const uint16_t b1 = (uint16_t)(b >> 16), b0 = (uint16_t)b;
+#endif
+    const uint32_t high = num_mul_16(a1, b1);
+    const uint32_t cross1 = num_mul_16(a1, b0);
+    const uint32_t cross0 = num_mul_16(a0, b1);
+    const uint32_t low = num_mul_16(a0, b0);
+    const uint32_t middle = (low >> 16) + (uint16_t)cross1 + (uint16_t)cross0;
+    return high + (cross1 >> 16) + (cross0 >> 16) + (middle >> 16);
+}
+
+/* mantissa * 10^-k (mantissa > 0, k > 0): the mantissa normalised to bit
+ * 31, times 10^-min(k, 10) per step in fixed point (each step truncates at
+ * most 2^-31 relative), then one rounding to float and an exact power of
+ * two. A 9-digit mantissa, the table and the steps stay within 0.1 eps of
+ * the exact value before that rounding's 0.5 eps. */
+static float num_scale_down(uint32_t mantissa, int16_t k)
+{
+    int16_t shift = 0; /* value = mantissa * 2^-shift */
+    while (k > 0) {
+        while (mantissa < 0x01000000u) {
+            mantissa <<= 8;
+            shift += 8;
+        }
+        while (mantissa < 0x80000000u) {
+            mantissa <<= 1;
+            shift++;
+        }
+        const uint8_t step = k > 10 ? 10u : (uint8_t)k;
+        mantissa = num_mul_high(mantissa, NUM_TENTH_FRAC(step - 1u));
+        shift = (int16_t)(shift + k_tenth_shift[step - 1u]);
+        k = (int16_t)(k - step);
+        if (shift > 200) {
+            return 0.0f; /* far below float's range */
+        }
+    }
+    return ldexpf((float)mantissa, -shift);
+}
+#endif
+
 /* mantissa * 10^exp in float, one rounding per factor of 10^10. */
 static float num_scale(float value, int16_t exp)
 {
@@ -182,6 +268,25 @@ bool proto_num_complete(const proto_num *n)
     return num_final_stage(n) != NS_BAD;
 }
 
+float proto_num_value(uint32_t mantissa, int16_t exp10, int16_t exp_value, uint8_t flags)
+{
+    int16_t exp = (flags & NUM_F_EXP_NEG) ? (int16_t)-exp_value : exp_value;
+    exp = (int16_t)(exp + exp10);
+    float value;
+    if (mantissa == 0) {
+        value = 0.0f;
+#if PROTO_WITH_FIXED_SCALE
+    } else if (exp < 0) {
+        value = num_scale_down(mantissa, (int16_t)-exp);
+#endif
+    } else if (exp == 0) {
+        value = (float)mantissa; /* times 10^0: the same bits, no multiply */
+    } else {
+        value = num_scale((float)mantissa, exp);
+    }
+    return (flags & NUM_F_NEG) ? -value : value;
+}
+
 bool proto_num_finish(const proto_num *n, float *out)
 {
     const uint8_t stage = num_final_stage(n);
@@ -192,10 +297,7 @@ bool proto_num_finish(const proto_num *n, float *out)
         *out = NAN;
         return true;
     }
-    int16_t exp = (n->flags & NUM_F_EXP_NEG) ? (int16_t)-n->exp_value : n->exp_value;
-    exp = (int16_t)(exp + n->exp10);
-    float value = n->mantissa == 0 ? 0.0f : num_scale((float)n->mantissa, exp);
-    *out = (n->flags & NUM_F_NEG) ? -value : value;
+    *out = proto_num_value(n->mantissa, n->exp10, n->exp_value, n->flags);
     return true;
 }
 

@@ -68,6 +68,10 @@ void proto_num_reset(proto_num *n);
 bool proto_num_feed(proto_num *n, uint8_t c);
 /* The value of a complete number (NaN for "NaN"); false if incomplete. */
 bool proto_num_finish(const proto_num *n, float *out);
+/* The value of a complete number that is not NaN, from its parts (what
+ * proto_num_finish returns for it): for a caller that kept them in
+ * registers. */
+float proto_num_value(uint32_t mantissa, int16_t exp10, int16_t exp_value, uint8_t flags);
 /* Whether proto_num_finish would succeed, without converting. */
 bool proto_num_complete(const proto_num *n);
 /* True while only spaces (or nothing) have been fed. */
