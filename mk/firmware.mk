@@ -26,6 +26,8 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # room (docs/control.md): no digit fast path in the parser, the reply worked
 # out at the terminator, a PD law, no aiding of the thrust axis from DATA,
 # a 32 B TX ring (its stack needs the RAM), and the cold flags on every file.
+# The 168 images also scale numbers by a float division (PROTO_WITH_FIXED_SCALE=0:
+# 450 B less flash; docs/protocol.md, "Line rate").
 # The line-rate code (docs/protocol.md, "Line rate": the RX interrupt's
 # assembly fast path, signs, exponents and commas on the fast path, the
 # multiply formatter, the busy skip, the bytes a run at a time, the reply in
@@ -38,13 +40,14 @@ APP_DEFS := $(APP_DEFS_$(APP))
 AVR_DEFS_LINE_RATE_OFF := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROTO_WITH_FAST_FORMAT=0 \
                           -DAPP_WITH_BUSY_SKIP=0 -DAPP_WITH_RUNS=0 -DAPP_WITH_FAST_SEND=0 \
                           -DPROTO_WITH_SKIP=0 -DPROTO_WITH_QUIET=0 -DUART_TX_DIRECT=0
-AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0 -DGUIDANCE_WITH_FAST_DIRECTION=0
+AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0 -DGUIDANCE_WITH_FAST_DIRECTION=0 \
+                               -DPROTO_WITH_FIXED_SCALE=0
 AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 # The satellite takes one DATA a second: none of the line-rate code.
 AVR_DEFS_satellite_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
                                -DLAUNCHER_WITH_FAST_TICK=0 -DQUAT_WITH_FAST_FORMS=0 \
-                               -DLAUNCHER_WITH_AIDING=0 -DBOARD_UART_TX_RING=32u $(AVR_DEFS_LINE_RATE_OFF)
+                               -DLAUNCHER_WITH_AIDING=0 -DBOARD_UART_TX_RING=32u $(AVR_DEFS_LINE_RATE_OFF) -DPROTO_WITH_FIXED_SCALE=0
 AVR_HOT_launcher_atmega168 := none   # a pattern no file matches
 FW_AVR_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/avr/*.c)
 FW_POSIX_SRCS := $(FW_CORE_SRCS) $(wildcard $(FW)/src/hal/posix/*.c)
@@ -168,7 +171,7 @@ TEST_DEFS_app_late_reply := -DAPP_WITH_EARLY_REPLY=0
 TEST_OF_proto_fast_168 := proto_fast
 TEST_DEFS_proto_fast_168 := -DPROTO_WITH_FAST_FIELDS=0
 TEST_OF_proto_num_168 := proto_num
-TEST_DEFS_proto_num_168 := -DPROTO_WITH_FAST_FORMAT=0
+TEST_DEFS_proto_num_168 := -DPROTO_WITH_FAST_FORMAT=0 -DPROTO_WITH_FIXED_SCALE=0
 # The launcher's tick and the quaternions in their compact forms (the 168's).
 TEST_OF_launcher_compact := launcher
 TEST_DEFS_launcher_compact := -DLAUNCHER_WITH_FAST_TICK=0 -DQUAT_WITH_FAST_FORMS=0

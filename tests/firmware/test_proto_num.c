@@ -112,6 +112,42 @@ static void test_random_parse(void **state)
     }
 }
 
+#ifndef PROTO_WITH_FIXED_SCALE
+#define PROTO_WITH_FIXED_SCALE 1 /* as proto_num.c */
+#endif
+
+/* A DATA field as the simulator writes it (%.15g, a negative decimal
+ * exponent once the 9 kept digits are placed) reads within 0.6 eps of
+ * strtod's value when scaled in fixed point: the 9 digits (0.09 eps), the
+ * 32-bit steps (0.01) and one rounding to float (0.5); the float division
+ * of the 168's images keeps the bounds above (1.5 eps to 1e-10, 2 beyond:
+ * a rounding per factor of 1e10). */
+static void test_negative_exponents_within_their_bound(void **state)
+{
+    (void)state;
+    const double bound = PROTO_WITH_FIXED_SCALE ? 0.6 : 2.0;
+    uint32_t seed = 4242u;
+    double worst = 0.0;
+    for (int i = 0; i < 200000; i++) {
+        const int e = (int)(next_random(&seed) % 50u) - 44; /* 1e-44 .. 1e5 */
+        const double mant = (double)next_random(&seed) / 4294967296.0 * 9.0 + 1.0;
+        const double v = mant * pow(10.0, e);
+        if (v < 1e-37) {
+            continue; /* below float's normal range: not a DATA value */
+        }
+        char text[64];
+        snprintf(text, sizeof text, (i & 1) ? "%.15g" : "%.15e", (i & 2) ? -v : v);
+        float got;
+        assert_true(proto_parse_float(text, &got));
+        const double apart = eps_apart(strtod(text, NULL), got);
+        worst = apart > worst ? apart : worst;
+        if (apart > bound) {
+            fail_msg("'%s': %.9g, %.3f eps from strtod", text, (double)got, apart);
+        }
+    }
+    print_message("worst %.3f eps (bound %.1f)\n", worst, bound);
+}
+
 /* Written numbers read back (strtod) within 5e-8 plus float32 rounding:
  * fixed notation, 8 decimals. */
 static void test_format_round_trip(void **state)
@@ -171,6 +207,7 @@ int main(void)
         cmocka_unit_test(test_documented_numbers),
         cmocka_unit_test(test_refused),
         cmocka_unit_test(test_random_parse),
+        cmocka_unit_test(test_negative_exponents_within_their_bound),
         cmocka_unit_test(test_format_round_trip),
         cmocka_unit_test(test_format_examples),
     };

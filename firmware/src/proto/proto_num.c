@@ -161,11 +161,14 @@ static const uint32_t k_tenth_frac[10] = {
     0xCCCCCCCDu, 0xA3D70A3Du, 0x83126E98u, 0xD1B71759u, 0xA7C5AC47u,
     0x8637BD06u, 0xD6BF94D6u, 0xABCC7712u, 0x89705F41u, 0xDBE6FECFu,
 };
-static const uint8_t k_tenth_shift[10] = {3, 6, 9, 13, 16, 19, 23, 26, 29, 33};
 #if defined(__AVR__)
+static const uint8_t k_tenth_shift[10] PROGMEM = {3, 6, 9, 13, 16, 19, 23, 26, 29, 33};
 #define NUM_TENTH_FRAC(k) pgm_read_dword(&k_tenth_frac[(k)])
+#define NUM_TENTH_SHIFT(k) pgm_read_byte(&k_tenth_shift[(k)])
 #else
+static const uint8_t k_tenth_shift[10] = {3, 6, 9, 13, 16, 19, 23, 26, 29, 33};
 #define NUM_TENTH_FRAC(k) k_tenth_frac[(k)]
+#define NUM_TENTH_SHIFT(k) k_tenth_shift[(k)]
 #endif
 
 static inline uint32_t num_mul_16(uint16_t a, uint16_t b)
@@ -214,7 +217,7 @@ static float num_scale_down(uint32_t mantissa, int16_t k)
         }
         const uint8_t step = k > 10 ? 10u : (uint8_t)k;
         mantissa = num_mul_high(mantissa, NUM_TENTH_FRAC(step - 1u));
-        shift = (int16_t)(shift + k_tenth_shift[step - 1u]);
+        shift = (int16_t)(shift + NUM_TENTH_SHIFT(step - 1u));
         k = (int16_t)(k - step);
         if (shift > 200) {
             return 0.0f; /* far below float's range */
