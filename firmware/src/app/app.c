@@ -375,6 +375,22 @@ static bool app_write_ctrl(proto_sink sink)
                             c->dir[0], c->dir[1], c->dir[2], s_app.terminator, false);
 }
 
+/* The shell acts on the end of DATA's T (field 0), of the law's prepare
+ * field and of the fields from the law's last on: the others need not come
+ * back as events. */
+static void app_quiet_fields(void)
+{
+    if (APP_WITH_RUNS) {
+        uint8_t loud = law_last_data_field();
+#if APP_WITH_LAW_PREPARE
+        if (law_prepare_field() < loud) {
+            loud = law_prepare_field();
+        }
+#endif
+        proto_set_quiet_fields(&s_app.parser, 1u, (uint8_t)(loud - 1u));
+    }
+}
+
 /* A DATA field from the law's last on has ended: work the reply out and
  * stage it, each part when the RX ring can wait for it. */
 static void app_early_reply(void)
@@ -408,6 +424,11 @@ static void app_early_reply(void)
         if (!r->staged) {
             hal_uart_discard(); /* no room: written when the block ends */
             r->unstageable = true;
+        } else if (APP_WITH_RUNS) {
+            /* nothing left to do before the terminator: the block's other
+             * fields need not come back as events (app_quiet_fields puts
+             * them back at the next DATA's T) */
+            proto_set_quiet_fields(&s_app.parser, 1u, PROTO_DATA_FIELDS - 1u);
         }
     }
 #endif
@@ -549,6 +570,7 @@ static void app_handle_event(proto_event event)
     case PROTO_EV_FIELD:
         if (s_app.parser.block == PROTO_BLOCK_DATA) {
             if (s_app.parser.field_done == 0) {
+                app_quiet_fields();
                 s_app.reply.staged = false;
                 s_app.reply.computed = false;
 #if APP_WITH_LAW_PREPARE
@@ -629,18 +651,7 @@ void app_init(void)
     s_app.pad_to_512 = pad || APP_PAD_TO_512;
     proto_init_parser(&s_app.parser);
     proto_set_data_fields(&s_app.parser, law_data_fields());
-    /* the shell acts on the end of DATA's T (field 0), of the law's prepare
-     * field and of the fields from the law's last on: the others need not
-     * come back as events */
-    if (APP_WITH_RUNS) {
-        uint8_t loud = law_last_data_field();
-#if APP_WITH_LAW_PREPARE
-        if (law_prepare_field() < loud) {
-            loud = law_prepare_field();
-        }
-#endif
-        proto_set_quiet_fields(&s_app.parser, 1u, (uint8_t)(loud - 1u));
-    }
+    app_quiet_fields();
     law_reset();
     app_write_actuators();
     app_probe_sensors();
