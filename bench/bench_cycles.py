@@ -44,7 +44,7 @@ def main() -> None:
     build()
     lines = TRANSCRIPT.read_text().splitlines()
     init, data = lines[0].encode(), [l.encode() for l in lines[1:1 + args.blocks]]
-    per_byte: dict[str, list[float]] = {"A": [], "G": [], "R": []}
+    per_byte: dict[str, list[float]] = {"A": [], "G": [], "R": [], "V": [], "K": []}
     direction, writer, formatter = [], [], []
     prepare, prepared, law, law_rest, writer_1 = [], [], [], [], []
     with LockstepBoard(BoardConfig(elf=ELF)) as board:
@@ -54,9 +54,9 @@ def main() -> None:
             n = len(block) + 1  # the terminator is fed too
             empty = timed(board, "E", block)
             for mode in per_byte:
-                # R has no loop of its own over single bytes to take away:
-                # its figure is all in (less the bracket around no work)
-                base = bracket0 if mode == "R" else empty
+                # R, V and K have no loop of their own over single bytes to
+                # take away: their figures are all in (less the bracket)
+                base = bracket0 if mode in "RVK" else empty
                 per_byte[mode].append((timed(board, mode, block) - base) / n)
             direction.append(timed(board, "D", block))
             prepare.append(timed(board, "P", block))
@@ -71,7 +71,9 @@ def main() -> None:
           f"each, ATmega328P at 16 MHz (bracket itself: {bracket} cycles)")
     for mode, name in (("A", "proto_feed, every field converted"),
                        ("G", "proto_feed, guidance field mask "),
-                       ("R", "proto_feed_run, guidance mask, all in")):
+                       ("R", "proto_feed_run, guidance mask, all in"),
+                       ("V", "  of which every field quiet      "),
+                       ("K", "  of which nothing converted      ")):
         vals = per_byte[mode]
         print(f"  {name}: median {statistics.median(vals):6.1f} cycles/byte, "
               f"max {max(vals):6.1f}")
