@@ -124,33 +124,18 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
         feed_all(text, n);
         uart_put(0);
         break;
-    case 'R':
-        set_guidance_fields();
-        proto_set_quiet_fields(&s_parser, 1u, 10u); /* as the shell: events at T and eA on */
-        uart_put('S');
-        feed_runs(text, n);
-        uart_put(0);
-        break;
-    case 'K':
-        /* proto_feed_run with no field converted and every field after T
-         * quiet: the field loop alone */
-        proto_set_data_fields(&s_parser, 0u);
-        proto_set_quiet_fields(&s_parser, 1u, PROTO_DATA_FIELDS - 1u);
-        uart_put('S');
-        feed_runs(text, n);
-        uart_put(0);
-        break;
-    case 'V':
-        /* as R with every field after T quiet: the loop and the conversions */
-        set_guidance_fields();
-        proto_set_quiet_fields(&s_parser, 1u, PROTO_DATA_FIELDS - 1u);
-        uart_put('S');
-        feed_runs(text, n);
-        uart_put(0);
-        break;
-    case 'C':
-        /* proto_feed_run with no field converted: only checked */
-        proto_set_data_fields(&s_parser, 0u);
+    case 'R': /* the guidance's mask; events at T and eA on, as the shell */
+    case 'V': /* the guidance's mask, every field after T quiet */
+    case 'C': /* nothing converted, every field an event */
+    case 'K': /* nothing converted, every field after T quiet */
+        if (mode == 'R' || mode == 'V') {
+            set_guidance_fields();
+        } else {
+            proto_set_data_fields(&s_parser, 0u);
+        }
+        if (mode != 'C') {
+            proto_set_quiet_fields(&s_parser, 1u, mode == 'R' ? 10u : PROTO_DATA_FIELDS - 1u);
+        }
         uart_put('S');
         feed_runs(text, n);
         uart_put(0);

@@ -690,19 +690,7 @@ checked: /* FAST_CHECK: digits seen, in NS_INT or NS_FRAC; nothing kept */
     while (q < stop && (uint8_t)(*q - '0') < 10u) {
         q++;
     }
-    if (q >= stop) {
-        goto out;
-    }
-    c = *q;
-    if (c == ',') {
-        goto comma;
-    }
-    if (c == '.' && stage == NS_INT) {
-        stage = NS_FRAC;
-        q++;
-        goto checked;
-    }
-    goto exponent_mark;
+    goto after_digits;
 
 integer: /* FAST_INT: integer digits into the mantissa (no library multiply) */
     while (q < stop && (digit = (uint8_t)(*q - '0')) < 10u) {
@@ -713,20 +701,7 @@ integer: /* FAST_INT: integer digits into the mantissa (no library multiply) */
         }
         q++;
     }
-    if (q >= stop) {
-        goto out;
-    }
-    c = *q;
-    if (c == ',') {
-        goto comma;
-    }
-    if (c == '.') { /* FAST_INT is always NS_INT */
-        stage = NS_FRAC;
-        fast = FAST_FRAC;
-        q++;
-        goto fraction;
-    }
-    goto exponent_mark;
+    goto after_digits;
 
 fraction: /* FAST_FRAC: fraction digits into the mantissa */
     while (q < stop && (digit = (uint8_t)(*q - '0')) < 10u) {
@@ -736,6 +711,8 @@ fraction: /* FAST_FRAC: fraction digits into the mantissa */
         }
         q++;
     }
+
+after_digits: /* the byte after digits: the comma, the dot, the exponent */
     if (q >= stop) {
         goto out;
     }
@@ -743,8 +720,15 @@ fraction: /* FAST_FRAC: fraction digits into the mantissa */
     if (c == ',') {
         goto comma;
     }
-
-exponent_mark: /* after digits: an e or E starts the exponent, else the grammar */
+    if (c == '.' && stage == NS_INT) {
+        stage = NS_FRAC;
+        q++;
+        if (fast == FAST_CHECK) {
+            goto checked;
+        }
+        fast = FAST_FRAC;
+        goto fraction;
+    }
     if (c != 'e' && c != 'E') {
         goto out;
     }
