@@ -78,6 +78,14 @@ BOOT_S = 0.1
 SETTLE_S = 0.01
 
 
+def chip_overruns(board: LockstepBoard) -> str:
+    """Bytes the ATmega328P's two-level receive buffer lost (the board
+    models it: hil/mb_uart.h): firmware that leaves UDR0 unread for more
+    than two byte times."""
+    n = board.state()["counters"]["uart_rx_chip_overruns"]
+    return f"chip buffer overruns {n}"
+
+
 def settle(board: LockstepBoard) -> None:
     """Lets the firmware act on the INIT (the law's parameters, the sensors
     probed again: a few ms) before the first DATA, as a simulator one time
@@ -144,10 +152,11 @@ def loop_rate(baud: int, steps: int, app: str = "guidance") -> None:
         start = board.state()["cycle"]
         replies = run_steps(board, b"", data, steps)
         diag = diag_counts(board, app)
+        chip = chip_overruns(board)
     answered = [r for r in replies if r["answered"]]
     if len(answered) < steps:
         print(f"  {baud:8d} baud: only {len(answered)}/{steps} DATA answered; firmware {diag} "
-              f"(it cannot parse at this line rate)")
+              f"(it cannot parse at this line rate); {chip}")
         return
     # Work still queued when the terminator arrives shows as latency.
     backlog = statistics.median(r["tx_first"] - r["rx_last"] for r in answered)
@@ -158,7 +167,7 @@ def loop_rate(baud: int, steps: int, app: str = "guidance") -> None:
     limit = replies[-1]["baud"] / bits / bytes_per_step
     print(f"  {baud:8d} baud (actual {replies[-1]['baud']:9.1f}): {rate:7.2f} steps/s, "
           f"link limit {limit:7.2f} ({bytes_per_step:.0f} B/step) -> {100 * rate / limit:5.1f} %; "
-          f"terminator -> CTRL median {backlog:.0f} cycles")
+          f"terminator -> CTRL median {backlog:.0f} cycles; {chip}")
 
 
 def stamp_of(block: bytes) -> bytes:
@@ -177,13 +186,14 @@ def streamed(baud: int, blocks: int, app: str = "guidance") -> None:
         settle(board)
         reply = board.xfer(b"".join(sent), board.cycles(2.0), replies=blocks)
         diag = diag_counts(board, app)
+        chip = chip_overruns(board)
     out = bytes.fromhex(reply["out"]).split(b"\0")
     stamps = [stamp_of(c) for c in out if c.startswith(b"CTRL,")]
     wanted = [stamp_of(b) for b in sent]
     matched = sum(1 for s in stamps if s in wanted)
     print(f"  {baud:8d} baud, {blocks} DATA back to back: {matched} answered "
           f"({100 * matched / blocks:.0f} %), {len(stamps) - matched} CTRL not matching any DATA; "
-          f"{diag}")
+          f"{diag}; {chip}")
 
 
 def emulation_speed(mission_s: float) -> None:

@@ -57,12 +57,12 @@ static void mb_report_counters(const mb_board *b, FILE *out)
             ",\"accel_transactions\":%" PRIu32 ",\"accel_nacks\":%" PRIu32
             ",\"mag_transactions\":%" PRIu32 ",\"mag_nacks\":%" PRIu32
             ",\"resets\":%" PRIu32 ",\"uart_flipped\":%" PRIu64
-            ",\"uart_parity_flagged\":%" PRIu64 "}",
+            ",\"uart_parity_flagged\":%" PRIu64 ",\"uart_rx_chip_overruns\":%" PRIu64 "}",
             u->rx_total, u->tx_total, u->rxq_count, u->tx_lost, u->rxen_waits, t->starts,
             t->bytes, t->status_fixed, t->bytes_retimed, b->gyro.bus.transactions,
             b->gyro.bus.nacks, b->accel.bus.transactions, b->accel.bus.nacks,
             b->mag.bus.transactions, b->mag.bus.nacks,
-            b->watch.count, u->flipped, u->parity_flagged);
+            b->watch.count, u->flipped, u->parity_flagged, u->rx_chip_overruns);
 }
 
 void mb_report_state(const mb_board *b, FILE *out)

@@ -10,6 +10,9 @@
 DEFINE_FIFO(uint16_t, uart_fifo);
 
 #define MB_UART_RXEN_POLL_CYCLES 1000u /* how often a held byte retries */
+#define MB_UART_CHIP_BUFFER 2u /* the ATmega328P's two-level receive buffer */
+#define MB_UART_FLAG_UPE 0x01u /* a byte's flags in the shadow of simavr's FIFO */
+#define MB_UART_FLAG_DOR 0x02u
 
 static avr_uart_t *mb_uart_find_port(avr_t *avr)
 {
@@ -66,11 +69,12 @@ void mb_uart_flip(mb_uart *u, uint32_t index, uint8_t bit)
     u->flip_bit = bit;
 }
 
-/* UPE0 shows the flag of the next byte in the receive buffer. */
+/* UPE0 and DOR0 show the flags of the next byte in the receive buffer. */
 static void mb_uart_show_upe(mb_uart *u)
 {
     uint8_t flag = u->upe_count ? u->upe[u->upe_head] : 0u;
-    avr_regbit_setto(u->avr, u->port->upe, flag);
+    avr_regbit_setto(u->avr, u->port->upe, (flag & MB_UART_FLAG_UPE) != 0u);
+    avr_regbit_setto(u->avr, u->port->dor, (flag & MB_UART_FLAG_DOR) != 0u);
 }
 
 static void mb_uart_push_upe(mb_uart *u, uint8_t flag)
@@ -104,7 +108,7 @@ static uint8_t mb_uart_line_byte(mb_uart *u, uint8_t byte, uint8_t *upe)
     u->flip_armed = false;
     u->flipped++;
     if (mb_uart_parity_on(u)) {
-        *upe = 1u;
+        *upe = MB_UART_FLAG_UPE;
         u->parity_flagged++;
     }
     return (uint8_t)(byte ^ (1u << u->flip_bit));
@@ -130,6 +134,19 @@ static avr_cycle_count_t mb_uart_feed(avr_t *avr, avr_cycle_count_t when, void *
     u->rxq_head = (u->rxq_head + 1u) % MB_UART_RXQ;
     u->rxq_count--;
     u->rx_total++;
+    if (uart_fifo_get_read_size(&u->port->input) >= MB_UART_CHIP_BUFFER && u->rxq_count > 0) {
+        /* The chip's receive buffer is full and the next start bit comes:
+         * this byte, waiting in the shift register, is lost (Data OverRun).
+         * DOR0 goes with the next byte that enters the buffer: frames were
+         * lost between the one read before it and it. */
+        u->rx_chip_overruns++;
+        u->dor_pending = true;
+        return when + frame;
+    }
+    if (u->dor_pending) {
+        upe |= MB_UART_FLAG_DOR;
+        u->dor_pending = false;
+    }
     bool was_empty = uart_fifo_isempty(&u->port->input);
     u->port->cycles_per_byte = 1;
     avr_raise_irq(u->to_uart, byte);
@@ -223,6 +240,7 @@ void mb_uart_after_reset(mb_uart *u)
     avr_ioctl(u->avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
     u->feeding = false;
     u->upe_count = 0;
+    u->dor_pending = false;
     mb_uart_start_feed(u);
 }
 

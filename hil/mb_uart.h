@@ -8,8 +8,12 @@
  *
  * simavr 1.6 corrections made here (see docs/hil.md): its own byte time
  * counts an extra parity bit (11-bit frames for 8N1) and is replaced by the
- * real frame length; its 64-byte RX FIFO is never used beyond the 2 bytes
- * of real hardware because bytes arrive at the line rate; bytes are held,
+ * real frame length; its 64-byte RX FIFO is held to the chip's two-level
+ * receive buffer (a byte that completes while two wait unread, with another
+ * right behind it, is lost, as the datasheet's Data OverRun, and DOR0 is
+ * set with the next byte that enters the buffer; counted in
+ * rx_chip_overruns), so firmware that leaves UDR0 unread for
+ * more than two byte times loses bytes here as on the chip; bytes are held,
  * not dropped, until RXEN0 is set; AVR_UART_FLAG_POLL_SLEEP and
  * AVR_UART_FLAG_STDIO are cleared; the XON/XOFF IRQs (raised on every
  * UCSR0A poll) are not hooked at all.
@@ -54,6 +58,7 @@ typedef struct {
     uint8_t terminator;
     /* Totals since start. */
     uint64_t rx_total, tx_total, rxen_waits;
+    uint64_t rx_chip_overruns;   /* bytes the chip's 2-byte buffer lost (DOR0) */
     mb_uart_sink sink;           /* optional: each byte sent, as it is sent */
     void *sink_ctx;
     /* A flipped frame to come: the byte fed as number flip_at (rx_total)
@@ -62,7 +67,8 @@ typedef struct {
     uint64_t flip_at;
     uint8_t flip_bit;
     uint64_t flipped, parity_flagged; /* totals: flips fed, of them flagged */
-    /* UPE0 of each byte in simavr's RX FIFO, oldest first. */
+    bool dor_pending;            /* a byte was lost: DOR0 on the next one */
+    /* UPE0 and DOR0 of each byte in simavr's RX FIFO, oldest first. */
     uint8_t upe[MB_UART_SHADOW];
     uint32_t upe_head, upe_count;
     /* simavr's own UDR0 read handler, which the board's wraps. */

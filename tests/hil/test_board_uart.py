@@ -39,6 +39,23 @@ def test_each_byte_is_readable_at_its_stop_bit(echo):
     assert 0 < reply["tx_first"] - reply["rx_first"] < ECHO_FRAME_CYCLES // 4
 
 
+def test_a_reader_that_keeps_up_loses_nothing(echo):
+    out, reply = echo.exchange(bytes(range(1, 200)) + b"\0")
+    assert reply["counters"]["uart_rx_chip_overruns"] == 0
+
+
+def test_the_receive_buffer_holds_two_bytes_as_the_chip_does(board_factory):
+    """ATmega328P datasheet, USART0, "Receiver Error Flags": the receive
+    buffer holds two frames; a third waits in the shift register and is
+    lost when the next start bit comes (Data OverRun, DOR0 set). A program
+    that leaves UDR0 unread while a 9-byte message arrives reads the first
+    two bytes, then the last (no start bit came after it), flagged DOR0."""
+    reader = board_factory(FIXTURES / "uart_slow_reader.elf")
+    out, reply = reader.exchange(b"abcdefgh\0")
+    assert out == b"ab!\0"
+    assert reply["counters"]["uart_rx_chip_overruns"] == 6  # c to h
+
+
 def test_bytes_are_held_until_the_receiver_is_enabled(echo):
     """simavr drops bytes sent before RXEN0; the board waits for it."""
     out, reply = echo.exchange(b"xyz\0")
