@@ -382,10 +382,12 @@ def test_netem_delay_and_jitter_bound_the_latency():
             wall = time.perf_counter() - start
             assert block is not None
             latency = link.last_exchange().latency_s
-            # two crossings, each delay +- jitter
-            assert 2 * (delay - jitter) <= latency
+            # two crossings, each delay +- jitter, on top of the box's own
+            # time (the link underneath measured it): exact, whatever the
+            # machine's load, which only the wall time's upper end shows
+            added = latency - link.inner.last_exchange().latency_s
+            assert 2 * (delay - jitter) - 1e-9 <= added <= 2 * (delay + jitter) + 1e-9
             assert wall >= 2 * (delay - jitter)
-            assert latency < 2 * (delay + jitter) + 0.1
     finally:
         link.close()
     assert "over net" in link.name and "delay 20 ms" in link.name
