@@ -38,6 +38,15 @@ static const char k_data_samples[][400] = {
     "DATA,1.5,34.7,34.7,6.6092,0,.2224,9.8006,6378137,-968534.7,-6278974.4,-563074.4,1e-9,"
     "1E+9,409.9,-403.8,+64.8,-28.1,0,0,NaN,0",
     "DATA,  12.25 ,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20",
+    /* time stamps the stamp run leaves to the grammar, or ends early */
+    "DATA,123456789012345678901234,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20",
+    "DATA,1234567890123456789012345,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20",
+    "DATA,-0.5,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20",
+    "DATA,.25,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20",
+    "DATA,2.5e1,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20",
+    "DATA,1.2.3,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20",
+    "DATA,12 3,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20",
+    "DATA,1234567890.0987654321,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20",
 };
 
 static void expect_same(const proto_parser *fast, const proto_parser *slow, proto_event ef,
@@ -81,6 +90,11 @@ static void expect_same_run(const proto_parser *run, const proto_parser *fast, s
     }
     assert_memory_equal(&run->counters, &fast->counters, sizeof run->counters);
     assert_memory_equal(run->msg.data.f, fast->msg.data.f, sizeof run->msg.data.f);
+    if (run->block == PROTO_BLOCK_DATA) {
+        /* the time stamp's text so far, as the grammar copies it */
+        assert_int_equal(run->msg.data.tt_len, fast->msg.data.tt_len);
+        assert_memory_equal(run->msg.data.tt, fast->msg.data.tt, run->msg.data.tt_len + 1u);
+    }
 }
 
 static uint32_t s_chunk_seed = 99u;

@@ -806,6 +806,47 @@ out:
 
 #endif
 
+#if PROTO_WITH_FAST_FIELDS
+/* A DATA's time stamp from bytes[i] on, as field_byte() takes it byte by
+ * byte (proto_num_feed, then feed_stamp): the spaces before it, its digits
+ * (into the mantissa, as the grammar keeps them) and its dot, each copied
+ * to msg.data.tt. Anything else (its comma among them, a sign, an
+ * exponent, a stamp too long) is left to the grammar. Through field_byte()
+ * a stamp's byte took about 280 cycles. */
+static uint8_t stamp_run(proto_parser *p, const uint8_t *bytes, uint8_t i, uint8_t n)
+{
+    const uint16_t room = (uint16_t)(PROTO_BLOCK_MAX - 1u - p->length);
+    const uint8_t end = (uint16_t)(n - i) > room ? (uint8_t)(i + room) : n;
+    const uint8_t start = i;
+    proto_num *num = &p->num;
+    char *tt = p->msg.data.tt;
+    uint8_t len = p->msg.data.tt_len;
+    for (; i < end; i++) {
+        const uint8_t c = bytes[i];
+        const uint8_t digit = (uint8_t)(c - '0');
+        if (digit < 10u && num->stage <= NS_FRAC && len < PROTO_TT_MAX) {
+            num->flags |= NUM_F_CHARS;
+            proto_num_add_digit(num, digit, num->stage == NS_FRAC);
+            if (num->stage != NS_FRAC) {
+                num->stage = NS_INT;
+            }
+        } else if (c == '.' && num->stage <= NS_INT && len < PROTO_TT_MAX) {
+            num->flags |= NUM_F_CHARS;
+            num->stage = NS_FRAC;
+        } else if (c == ' ' && num->stage == NS_LEAD) {
+            continue; /* not part of the stamp */
+        } else {
+            break;
+        }
+        tt[len++] = (char)c;
+    }
+    tt[len] = '\0';
+    p->msg.data.tt_len = len;
+    p->length = (uint16_t)(p->length + (uint8_t)(i - start));
+    return i;
+}
+#endif
+
 /* Text between blocks from bytes[i] on, as seek() would take it byte by
  * byte, up to the next comma or terminator (which seek() must see): only
  * the last four bytes stay in the window. Returns the index it stopped at.
@@ -838,6 +879,13 @@ uint8_t proto_feed_run(proto_parser *p, const uint8_t *bytes, uint8_t n, proto_e
         }
         const uint8_t fast = p->fast;
 #if PROTO_WITH_FAST_FIELDS
+        if (fast == FAST_OFF && p->state == ST_FIELD && p->field == 0u &&
+            p->block == PROTO_BLOCK_DATA && p->length < PROTO_BLOCK_MAX - 1u) {
+            i = stamp_run(p, bytes, i, n);
+            if (i >= n) {
+                break;
+            }
+        }
         /* not for a terminator: it ends the block at once (proto_feed), and
          * at the line rate the reply waits for it */
         if (PROTO_WITH_FAST_PATH && fast != FAST_OFF && p->length < PROTO_BLOCK_MAX - 1u &&
