@@ -29,17 +29,19 @@ APP_DEFS := $(APP_DEFS_$(APP))
 # The line-rate code (docs/protocol.md, "Line rate": the RX interrupt's
 # assembly fast path, signs, exponents and commas on the fast path, the
 # multiply formatter, the busy skip, the bytes a run at a time, the reply in
-# two parts, sink_send's clock read only when it waits) is in the guidance
-# image on the 328P only. The 168 has no flash for it. The launcher's line
-# rate is bound by its inner loop's tick, which the code does not change,
-# while it moved the launcher's limit cycle under simavr past the SIL/simavr
-# tolerance of tests/hil/test_physical_loop.py (3.46 deg against 3.0; 2.41
-# without it, as before). The 168 launcher has no early reply to split.
+# two parts, sink_send's clock read only when it waits) is in both
+# applications' images on the 328P. The 168 has no flash for it; the
+# satellite takes one DATA a second and has no use for it. (It once moved the
+# launcher's limit cycle under simavr past the SIL/simavr tolerance of
+# tests/hil/test_physical_loop.py; with the launcher's cheaper tick and
+# per-DATA work it no longer moves it at all: the same 2.54 deg on the vector
+# bench and 1.56 on the ascent with and without it.) The 168 launcher has no
+# early reply to split.
 AVR_DEFS_LINE_RATE_OFF := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROTO_WITH_FAST_FORMAT=0 \
                           -DAPP_WITH_BUSY_SKIP=0 -DAPP_WITH_RUNS=0 -DAPP_WITH_FAST_SEND=0 \
                           -DPROTO_WITH_SKIP=0 -DPROTO_WITH_QUIET=0 -DUART_TX_DIRECT=0
 AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0 -DGUIDANCE_WITH_FAST_DIRECTION=0
-AVR_DEFS_launcher_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
+AVR_DEFS_launcher_atmega328p :=
 # The satellite takes one DATA a second: none of the line-rate code.
 AVR_DEFS_satellite_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \
