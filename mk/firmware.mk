@@ -41,7 +41,15 @@ AVR_DEFS_LINE_RATE_OFF := -DUART_RX_FAST_ISR=0 -DPROTO_WITH_FAST_FIELDS=0 -DPROT
                           -DAPP_WITH_BUSY_SKIP=0 -DAPP_WITH_RUNS=0 -DAPP_WITH_FAST_SEND=0 \
                           -DPROTO_WITH_SKIP=0 -DPROTO_WITH_QUIET=0 -DUART_TX_DIRECT=0
 AVR_DEFS_guidance_atmega168 := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0 -DGUIDANCE_WITH_FAST_DIRECTION=0
-AVR_DEFS_launcher_atmega328p :=
+# The 328P launcher at line rate besides (docs/protocol.md, "Line rate"):
+# ticks held while the RX ring could not take one, law_accept's position
+# part worked out early (law_prepare, once the reply is staged) and
+# law_accept before the reply when the ring could not wait for it; a 64 B TX
+# ring (a CTRL is at most 50 B) for law_prepare's 73 B of RAM.
+AVR_DEFS_launcher_atmega328p := -DAPP_WITH_TICK_HOLD=1 -DAPP_TICK_HOLD_US=4000u \
+                                -DAPP_TICK_CYCLES=29000u -DAPP_WITH_LAW_PREPARE=1 \
+                                -DAPP_WITH_ACCEPT_PREPARE=1 -DAPP_PREPARE_CYCLES=28000u \
+                                -DBOARD_UART_TX_RING=64u
 # The satellite takes one DATA a second: none of the line-rate code.
 AVR_DEFS_satellite_atmega328p := $(AVR_DEFS_LINE_RATE_OFF) -DAPP_WITH_SPLIT_REPLY=0
 AVR_DEFS_launcher_atmega168 := -DPROTO_WITH_FAST_PATH=0 -DAPP_WITH_EARLY_REPLY=0 -DPID_WITH_INTEGRAL=0 \

@@ -304,6 +304,82 @@ static void test_lost_imu_closes_the_valves(void **state)
     assert_valves(1000, 1000, 1000, 1000);
 }
 
+#if LAUNCHER_WITH_PREPARE
+/* One flight's worth of law outputs: the reply of each DATA and the valves
+ * after the ticks that follow it. */
+typedef struct {
+    law_ctrl ctrl[40];
+    law_actuators act[40];
+} flight_record;
+
+/* prepare: 0 law_accept alone, 1 law_prepare on the block first, 2
+ * law_prepare on another position first (a block dropped after it). */
+static void fly_and_record(int prepare, flight_record *rec)
+{
+    setup(NULL);
+    pad_then_liftoff();
+    data[PROTO_DATA_EG] = 9.8f;
+    for (int k = 0; k < 40; k++) {
+        /* climbing through the pitch-over (15 to 91 km), the position and
+         * velocity moving, every other DATA a burn seen in the velocity */
+        const float t = 0.05f * (float)(k + 1);
+        data[PROTO_DATA_T] = t;
+        data[PROTO_DATA_EA] = 14000.0f + 2500.0f * (float)k;
+        for (int i = 0; i < 3; i++) {
+            data[PROTO_DATA_EX + i] = (float)(pos[i] * (1.0 + 1e-4 * (double)k));
+            data[PROTO_DATA_EVRX + i] = (k % 2 ? 30.0f : 0.0f) * t * (float)(i + 1);
+        }
+        law_ctrl c;
+        law_compute(data, &c);
+        if (prepare == 1) {
+            law_prepare(data);
+        } else if (prepare == 2) {
+            float other[PROTO_DATA_FIELDS];
+            memcpy(other, data, sizeof other);
+            other[PROTO_DATA_EX] = data[PROTO_DATA_EY]; /* a quarter of the way round */
+            other[PROTO_DATA_EY] = -data[PROTO_DATA_EX];
+            other[PROTO_DATA_EA] += 30000.0f;
+            law_prepare(other);
+        }
+        law_accept(data, &c);
+        rec->ctrl[k] = c;
+        for (int i = 0; i < 12; i++) {
+            tick(0.02f * (float)(k % 3), -0.05f, 0.01f, 16.3f);
+        }
+        law_outputs(&rec->act[k]);
+    }
+}
+
+/* law_accept's position part worked out early (law_prepare) gives the very
+ * same flight, bit for bit, as law_accept working it out itself; worked out
+ * for another position it is not used. */
+static void test_an_early_prepare_flies_the_same_bits(void **state)
+{
+    (void)state;
+    static flight_record alone, early, stale;
+    fly_and_record(0, &alone);
+    fly_and_record(1, &early);
+    fly_and_record(2, &stale);
+    assert_int_equal(law_prepare_field(), PROTO_DATA_EA);
+    for (int k = 0; k < 40; k++) {
+        assert_memory_equal(alone.ctrl[k].dir, early.ctrl[k].dir, sizeof alone.ctrl[k].dir);
+        assert_memory_equal(alone.ctrl[k].dir, stale.ctrl[k].dir, sizeof alone.ctrl[k].dir);
+        assert_memory_equal(&alone.act[k], &early.act[k], sizeof alone.act[k]);
+        assert_memory_equal(&alone.act[k], &stale.act[k], sizeof alone.act[k]);
+    }
+    /* the flight did something worth comparing: the reply moved and the
+     * valves opened */
+    assert_true(alone.ctrl[0].dir[0] != alone.ctrl[39].dir[0]);
+    int opened = 0;
+    for (int k = 0; k < 40; k++) {
+        for (int v = 0; v < BOARD_SERVO_COUNT; v++) {
+            opened += alone.act[k].valve_us[v] > BOARD_SERVO_MIN_US;
+        }
+    }
+    assert_true(opened > 0);
+}
+#endif
+
 int main(void)
 {
 #define T(name) cmocka_unit_test_setup(name, setup)
@@ -321,6 +397,9 @@ int main(void)
 #if LAUNCHER_WITH_AIDING
         T(test_a_burn_seen_in_data_turns_the_estimate_onto_the_thrust),
         T(test_a_coast_seen_in_data_leaves_the_estimate),
+#endif
+#if LAUNCHER_WITH_PREPARE
+        T(test_an_early_prepare_flies_the_same_bits),
 #endif
     };
 #undef T

@@ -65,6 +65,24 @@
 #define APP_TX_WAIT_TRIES 20000u
 #define APP_SENSOR_PROBE_STEPS 64u /* retry absent sensors every so many reads */
 #define APP_TICKS_PER_POLL 8u      /* inner-loop ticks run before the UART is served again */
+/* 1: a tick found due while bytes wait that the RX ring could not hold
+ * with what arrives during the tick (APP_TICK_CYCLES: its two TWI reads
+ * and the law, about 22,000 cycles on the 328P) is held while the parser
+ * drains the ring, at most APP_TICK_HOLD_US after the loop first saw it
+ * (or after the tick before it), and a DATA's terminator runs the ticks
+ * held for it before the reply (nothing arrives until the reply); a block
+ * given up (the busy skip) holds nothing. 0: a tick runs as soon as the
+ * loop sees it. Above 250000 baud a tick met while the ring was half full
+ * overran it (docs/protocol.md, "Line rate"). */
+#ifndef APP_WITH_TICK_HOLD
+#define APP_WITH_TICK_HOLD 0
+#endif
+#ifndef APP_TICK_CYCLES
+#define APP_TICK_CYCLES 24000u
+#endif
+#ifndef APP_TICK_HOLD_US
+#define APP_TICK_HOLD_US 1000u
+#endif
 /* CPU cycles to work out and stage a reply on the 328P at 16 MHz
  * (bench/bench_cycles.py: guidance 17.5k, CTRL writer 12.8k, rounded up),
  * in two parts: the law, then the CTRL staged. Each is done at the end of
@@ -82,7 +100,35 @@
 #ifndef APP_WITH_LAW_PREPARE
 #define APP_WITH_LAW_PREPARE 0
 #endif
-#define APP_PREPARE_CYCLES 10000u  /* the guidance's law_prepare: 7.5k */
+#ifndef APP_PREPARE_CYCLES
+#define APP_PREPARE_CYCLES 10000u  /* the guidance's law_prepare: 7.5k (the launcher's: mk/firmware.mk) */
+#endif
+/* 1: law_prepare is law_accept's part, not law_compute's (the launcher's
+ * reference from the position): it is tried once the reply is staged, and
+ * at the terminator law_accept goes before the reply when the RX ring could
+ * not wait for it (APP_ACCEPT_CYCLES, APP_ACCEPT_REST_CYCLES once prepared),
+ * so that the next DATA, which the simulator sends once the reply is in,
+ * finds the board free (docs/protocol.md, "Line rate"). Needs
+ * APP_WITH_LAW_PREPARE and APP_WITH_SPLIT_REPLY. */
+#ifndef APP_WITH_ACCEPT_PREPARE
+#define APP_WITH_ACCEPT_PREPARE 0
+#endif
+/* Below this baud law_accept fits after the reply whole (the ring holds
+ * what arrives meanwhile) and law_prepare is not called early: there it
+ * would only delay the ticks it meets (1.6 ms on the launcher), and with
+ * them move the closed loop against SIL's (docs/control.md). */
+#ifndef APP_ACCEPT_PREPARE_BAUD
+#define APP_ACCEPT_PREPARE_BAUD 400000UL
+#endif
+#define APP_ACCEPT_PREPARE_EARLY (APP_WITH_ACCEPT_PREPARE && BOARD_BAUD >= APP_ACCEPT_PREPARE_BAUD)
+/* law_accept's cycles on the 328P, whole and after law_prepare (the
+ * launcher on the pad: 35.6k and 9.7k, bench_hil's trace; rounded up). */
+#ifndef APP_ACCEPT_CYCLES
+#define APP_ACCEPT_CYCLES 40000u
+#endif
+#ifndef APP_ACCEPT_REST_CYCLES
+#define APP_ACCEPT_REST_CYCLES 12000u
+#endif
 #define APP_WRITE_CYCLES 15000u
 /* 0: the reply in one part, as before the line-rate work: law and CTRL at
  * the law's last field when the ring can wait APP_REPLY_CYCLES for both,
@@ -109,6 +155,9 @@
 #define APP_WITH_BUSY_SKIP 1
 #endif
 #define APP_BEHIND_CYCLES 2000u
+#if APP_WITH_ACCEPT_PREPARE && !(APP_WITH_LAW_PREPARE && APP_WITH_SPLIT_REPLY)
+#error "APP_WITH_ACCEPT_PREPARE needs APP_WITH_LAW_PREPARE and APP_WITH_SPLIT_REPLY"
+#endif
 #if APP_WITH_BUSY_SKIP && !PROTO_WITH_SKIP
 #error "APP_WITH_BUSY_SKIP needs proto_skip_block (PROTO_WITH_SKIP)"
 #endif
@@ -164,6 +213,11 @@ typedef struct {
     lis331hh_sample accel_sample;
 #endif
     uint8_t steps_since_probe;
+#if APP_WITH_TICK_HOLD
+    uint8_t ticks_held;             /* due, not run yet */
+    bool skipping;                  /* the block being read was given up: ticks need not wait */
+    uint32_t ticks_held_since;      /* hal_micros() when the first was seen */
+#endif
 #if APP_WITH_ACTS
     app_actuators actuators;
 #endif
@@ -394,7 +448,8 @@ static void app_early_reply(void)
 #if APP_WITH_SPLIT_REPLY
     if (!r->computed) {
 #if APP_WITH_LAW_PREPARE
-        const uint16_t law_cycles = r->prepared ? APP_LAW_REST_CYCLES : APP_LAW_CYCLES;
+        const uint16_t law_cycles =
+            r->prepared && !APP_WITH_ACCEPT_PREPARE ? APP_LAW_REST_CYCLES : APP_LAW_CYCLES;
 #else
         const uint16_t law_cycles = APP_LAW_CYCLES;
 #endif
@@ -427,9 +482,41 @@ static void app_pad_reply(void)
     }
 }
 
+static void app_run_ticks(bool now);
+
+/* law_accept with the DATA and the reply worked out for it. */
+static void app_accept(void)
+{
+    app_reply *r = &s_app.reply;
+    law_accept(s_app.parser.msg.data.f, &r->ctrl);
+    if (r->ctrl.held) {
+        APP_COUNT(s_app.held_commands);
+    }
+    app_write_actuators();
+}
+
 static void app_on_data(void)
 {
     app_reply *r = &s_app.reply;
+#if APP_WITH_TICK_HOLD
+    app_run_ticks(true); /* the ticks held for the block: nothing arrives until the reply */
+#endif
+#if APP_WITH_ACCEPT_PREPARE
+    /* law_accept after the reply overlaps the next DATA by what the reply's
+     * line time does not cover: when the ring could not wait for it, it
+     * goes first and the reply after it, later, so that the next block
+     * finds the board free (docs/protocol.md, "Line rate") */
+    const bool accept_first =
+        !hal_uart_rx_can_wait(r->prepared ? APP_ACCEPT_REST_CYCLES : APP_ACCEPT_CYCLES);
+    if (accept_first) {
+        if (!r->computed) {
+            app_compute_reply();
+        }
+        app_accept();
+    }
+#else
+    const bool accept_first = false;
+#endif
     if (APP_WITH_EARLY_REPLY && r->staged) {
         hal_uart_commit();
     } else {
@@ -439,11 +526,9 @@ static void app_on_data(void)
         (void)app_write_ctrl(sink_send);
     }
     app_pad_reply();
-    law_accept(s_app.parser.msg.data.f, &r->ctrl);
-    if (r->ctrl.held) {
-        APP_COUNT(s_app.held_commands);
+    if (!accept_first) {
+        app_accept();
     }
-    app_write_actuators();
 #if APP_WITH_DIAG
     if (law_tick_period_us() == 0u && hal_uart_rx_can_wait(APP_SENSOR_CYCLES)) {
         /* no inner loop: keep DIAG's view fresh (DIAG reads afresh anyway) */
@@ -543,6 +628,20 @@ static void app_on_block(proto_block block)
     }
 }
 
+/* The law's part it works out early (law_prepare), at the first field from
+ * its prepare field on where the RX ring can wait for it. */
+static void app_prepare(void)
+{
+#if APP_WITH_LAW_PREPARE
+    app_reply *r = &s_app.reply;
+    if (s_app.parser.field_done >= law_prepare_field() && !r->prepared &&
+        (APP_WITH_ACCEPT_PREPARE || !r->computed) && hal_uart_rx_can_wait(APP_PREPARE_CYCLES)) {
+        law_prepare(s_app.parser.msg.data.f);
+        r->prepared = true;
+    }
+#endif
+}
+
 static void app_handle_event(proto_event event)
 {
     switch (event) {
@@ -557,24 +656,29 @@ static void app_handle_event(proto_event event)
 #if APP_WITH_SPLIT_REPLY
                 s_app.reply.unstageable = false;
 #endif
+#if APP_WITH_TICK_HOLD
+                s_app.skipping = false;
+#endif
 #if APP_WITH_BUSY_SKIP
                 if (!hal_uart_rx_can_wait(APP_BEHIND_CYCLES)) {
                     proto_skip_block(&s_app.parser);
+#if APP_WITH_TICK_HOLD
+                    s_app.skipping = true;
+#endif
                 }
 #endif
             } else {
-#if APP_WITH_LAW_PREPARE
-                /* the law's first part, at the first field from its
-                 * prepare field on where the RX ring can wait for it */
-                if (s_app.parser.field_done >= law_prepare_field() && !s_app.reply.prepared &&
-                    !s_app.reply.computed && hal_uart_rx_can_wait(APP_PREPARE_CYCLES)) {
-                    law_prepare(s_app.parser.msg.data.f);
-                    s_app.reply.prepared = true;
+                if (!APP_WITH_ACCEPT_PREPARE) {
+                    app_prepare();
                 }
-#endif
                 if (APP_WITH_EARLY_REPLY && s_app.parser.field_done >= law_last_data_field()) {
                     app_early_reply();
                 }
+#if APP_ACCEPT_PREPARE_EARLY
+                if (s_app.reply.staged || s_app.reply.unstageable) {
+                    app_prepare(); /* law_accept's part, once the reply is ready */
+                }
+#endif
             }
         }
         break;
@@ -647,9 +751,35 @@ void app_init(void)
     hal_tick_start(law_tick_period_us());
 }
 
-/* Runs the inner-loop ticks due (bounded), then tells the HAL they ran. */
-static void app_run_ticks(void)
+/* Runs the inner-loop ticks due (bounded), then tells the HAL they ran;
+ * with APP_WITH_TICK_HOLD, `now` runs the ones held so far whatever the
+ * ring holds (at a DATA's terminator: nothing arrives before the reply). */
+static void app_run_ticks(bool now)
 {
+#if APP_WITH_TICK_HOLD
+    const uint8_t due = now ? 0u : hal_tick_take();
+    if (due != 0u) {
+        if (s_app.ticks_held == 0u) {
+            s_app.ticks_held_since = hal_micros();
+        }
+        const uint16_t held = (uint16_t)(s_app.ticks_held + due);
+        s_app.ticks_held = held > UINT8_MAX ? UINT8_MAX : (uint8_t)held;
+    }
+    /* one at a time, each when the ring can wait for it or its hold is up
+     * (a tick held long has the next one due behind it) */
+    for (uint8_t round = 0; s_app.ticks_held != 0u && round < APP_TICKS_PER_POLL; round++) {
+        const uint8_t *waiting;
+        if (!now && !s_app.skipping && hal_uart_rx_peek(&waiting) != 0u &&
+            !hal_uart_rx_can_wait(APP_TICK_CYCLES) &&
+            hal_micros() - s_app.ticks_held_since < APP_TICK_HOLD_US) {
+            return; /* the parser drains the ring first: the HAL is told later */
+        }
+        app_on_tick();
+        s_app.ticks_held--;
+        s_app.ticks_held_since = hal_micros();
+    }
+#else
+    (void)now;
     for (uint8_t round = 0; round < APP_TICKS_PER_POLL; round++) {
         uint8_t n = hal_tick_take();
         if (n == 0u) {
@@ -659,13 +789,14 @@ static void app_run_ticks(void)
             app_on_tick();
         }
     }
+#endif
     hal_tick_done();
 }
 
 void app_poll(void)
 {
     hal_watchdog_kick();
-    app_run_ticks();
+    app_run_ticks(false);
 #if APP_WITH_RUNS
     /* The bytes a run at a time (proto_feed_run), up to an event each. */
     for (uint8_t n = 0; n < APP_BYTES_PER_POLL;) {

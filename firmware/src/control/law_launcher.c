@@ -28,6 +28,9 @@
 #if LAUNCHER_WITH_FAST_ACCEPT && !(LAUNCHER_WITH_FAST_TICK && GUIDANCE_WITH_FAST_DIRECTION)
 #error "LAUNCHER_WITH_FAST_ACCEPT needs LAUNCHER_WITH_FAST_TICK and GUIDANCE_WITH_FAST_DIRECTION"
 #endif
+#if LAUNCHER_WITH_PREPARE && !LAUNCHER_WITH_FAST_ACCEPT
+#error "LAUNCHER_WITH_PREPARE needs LAUNCHER_WITH_FAST_ACCEPT"
+#endif
 #define LAUNCHER_NEAR_UNIT 0.00390625f /* 1/256: the series renormalisations' reach */
 
 static struct {
@@ -59,6 +62,17 @@ static struct {
     float cos_end, sin_end;   /* the pitch program's last angle's, from the INIT */
 #endif
 } s_law;
+
+#if LAUNCHER_WITH_PREPARE
+/* law_accept's DATA-only part, from law_prepare (LAUNCHER_WITH_PREPARE). */
+static struct {
+    guidance_prepared prep;   /* its to_centre and alt: the inputs it was worked out for */
+    float alt;
+    quat ref, pad;
+    bool ready;               /* worked out, not yet used by a law_accept */
+    bool prep_ok, ref_ok;     /* guidance_prepare's and the reference's results */
+} s_pre;
+#endif
 
 uint8_t law_last_data_field(void)
 {
@@ -95,6 +109,9 @@ static void launcher_close_valves(void)
 void law_reset(void)
 {
     memset(&s_law, 0, sizeof s_law);
+#if LAUNCHER_WITH_PREPARE
+    s_pre.ready = false; /* the guidance parameters change with an INIT */
+#endif
     mission_reset(&s_law.mission);
     s_law.guidance = guidance_params_from_init(0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f);
 #if LAUNCHER_WITH_FAST_TICK
@@ -535,6 +552,37 @@ static void launcher_pad_prepared(const guidance_prepared *prep, const vec3 *to_
     quat_renormalize(out);
 }
 
+#if LAUNCHER_WITH_PREPARE
+uint8_t law_prepare_field(void)
+{
+    return PROTO_DATA_EA; /* eX, eY, eZ and eA are in */
+}
+
+/* law_accept's part that depends on the position and the altitude alone,
+ * exactly as law_accept would work it out (on the pad and flying alike). */
+LAW_NOINLINE void law_prepare(const float *f)
+{
+    const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+    s_pre.prep_ok = guidance_prepare(&s_law.guidance, &to_centre, &s_pre.prep);
+    s_pre.prep.to_centre = to_centre; /* the key, whatever guidance_prepare left there */
+    s_pre.alt = f[PROTO_DATA_EA];
+    if (s_pre.prep.valid) {
+        launcher_pad_prepared(&s_pre.prep, &to_centre, &s_pre.pad);
+    }
+    s_pre.ref_ok = launcher_reference_prepared(f, &s_pre.prep, &to_centre, &s_pre.ref);
+    s_pre.ready = true;
+}
+
+/* True (once) when law_prepare worked on this very position and altitude. */
+static bool launcher_prepared_for(const float *f)
+{
+    const bool ready = s_pre.ready;
+    s_pre.ready = false;
+    return ready && memcmp(&s_pre.prep.to_centre.c[0], &f[PROTO_DATA_EX], 3u * sizeof(float)) == 0 &&
+           memcmp(&s_pre.alt, &f[PROTO_DATA_EA], sizeof(float)) == 0;
+}
+#endif
+
 LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
 {
     const mission_command cmd = {.st = ctrl->st, .nt = ctrl->nt, .rt = ctrl->rt};
@@ -544,11 +592,23 @@ LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
         launcher_estimate(&attitude);
     }
     const vec3 to_centre = {{f[PROTO_DATA_EX], f[PROTO_DATA_EY], f[PROTO_DATA_EZ]}};
+#if LAUNCHER_WITH_PREPARE
+    /* the position's part worked out early (law_prepare), or here */
+    const bool early = launcher_prepared_for(f);
+    if (!early) {
+        s_pre.prep_ok = guidance_prepare(&s_law.guidance, &to_centre, &s_pre.prep);
+    }
+    const guidance_prepared *p = &s_pre.prep;
+    const bool prep_ok = s_pre.prep_ok;
+#else
     guidance_prepared prep;
+    const guidance_prepared *p = &prep;
+    const bool prep_ok = guidance_prepare(&s_law.guidance, &to_centre, &prep);
+#endif
 #if LAUNCHER_WITH_AIDING
     float inv_r = 0.0f;
-    if (guidance_prepare(&s_law.guidance, &to_centre, &prep)) {
-        inv_r = prep.inv_r;
+    if (prep_ok) {
+        inv_r = p->inv_r;
     } else {
         const float n = vec3_norm(&to_centre); /* at a pole, or no position */
         if (isfinite(n) && n >= 1.0f) {
@@ -557,19 +617,33 @@ LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
     }
     launcher_aid_fast(f, inv_r, &attitude);
 #else
-    (void)guidance_prepare(&s_law.guidance, &to_centre, &prep);
+    (void)prep_ok;
 #endif
     if (!s_law.flying) {
-        if (prep.valid) {
-            launcher_pad_prepared(&prep, &to_centre, &attitude);
+        if (p->valid) {
+#if LAUNCHER_WITH_PREPARE
+            if (early) {
+                attitude = s_pre.pad;
+            } else {
+                launcher_pad_prepared(p, &to_centre, &attitude);
+            }
+#else
+            launcher_pad_prepared(p, &to_centre, &attitude);
+#endif
         } else if (!launcher_pad_attitude(f, &attitude)) {
             launcher_estimate(&attitude); /* no position: the last */
         }
     }
+#if LAUNCHER_WITH_PREPARE
+    if (early ? s_pre.ref_ok : launcher_reference_prepared(f, p, &to_centre, &s_pre.ref)) {
+        s_law.reference = s_pre.ref; /* else keep the last */
+    }
+#else
     quat ref;
-    if (launcher_reference_prepared(f, &prep, &to_centre, &ref)) { /* else keep the last */
+    if (launcher_reference_prepared(f, p, &to_centre, &ref)) { /* else keep the last */
         s_law.reference = ref;
     }
+#endif
     launcher_set_estimate(&attitude);
 }
 #else

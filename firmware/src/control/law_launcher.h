@@ -84,6 +84,17 @@
 #define LAUNCHER_WITH_FAST_ACCEPT LAUNCHER_WITH_FAST_TICK
 #endif
 
+/* law_accept's part that depends on DATA's position and altitude alone
+ * (guidance_prepare, the reference, the pad attitude) worked out early by
+ * law_prepare() at the end of eA, while the block still arrives, when the
+ * shell calls it (APP_WITH_LAW_PREPARE); law_accept() uses it when it was
+ * worked out for the very same eX, eY, eZ, eA (bit for bit), else works it
+ * out itself: the same result either way (docs/control.md, "The per-DATA
+ * work"). Needs LAUNCHER_WITH_FAST_ACCEPT. */
+#ifndef LAUNCHER_WITH_PREPARE
+#define LAUNCHER_WITH_PREPARE LAUNCHER_WITH_FAST_ACCEPT
+#endif
+
 /* Lift-off: |specific force| more than 2.5 m/s^2 away from g0 for 5 ticks. */
 #define LAUNCHER_G0 9.80665f
 #define LAUNCHER_STILL_BAND 2.5f
