@@ -317,9 +317,11 @@ typedef struct {
 static void fly_and_record(int prepare, flight_record *rec)
 {
     setup(NULL);
-    pad_then_liftoff();
     data[PROTO_DATA_EG] = 9.8f;
     for (int k = 0; k < 40; k++) {
+        if (k == 3) {
+            pad_then_liftoff(); /* three DATA on the pad, the rest flying */
+        }
         /* climbing through the pitch-over (15 to 91 km), the position and
          * velocity moving, every other DATA a burn seen in the velocity */
         const float t = 0.05f * (float)(k + 1);

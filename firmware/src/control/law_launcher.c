@@ -71,6 +71,7 @@ static struct {
     quat ref, pad;
     bool ready;               /* worked out, not yet used by a law_accept */
     bool prep_ok, ref_ok;     /* guidance_prepare's and the reference's results */
+    bool pad_ok;              /* pad worked out (on the pad, from a valid prep) */
 } s_pre;
 #endif
 
@@ -566,7 +567,10 @@ LAW_NOINLINE void law_prepare(const float *f)
     s_pre.prep_ok = guidance_prepare(&s_law.guidance, &to_centre, &s_pre.prep);
     s_pre.prep.to_centre = to_centre; /* the key, whatever guidance_prepare left there */
     s_pre.alt = f[PROTO_DATA_EA];
-    if (s_pre.prep.valid) {
+    /* the pad attitude on the pad only: the law never leaves the air again
+     * before an INIT (law_reset) */
+    s_pre.pad_ok = !s_law.flying && s_pre.prep.valid;
+    if (s_pre.pad_ok) {
         launcher_pad_prepared(&s_pre.prep, &to_centre, &s_pre.pad);
     }
     s_pre.ref_ok = launcher_reference_prepared(f, &s_pre.prep, &to_centre, &s_pre.ref);
@@ -622,7 +626,7 @@ LAW_NOINLINE void law_accept(const float *f, const law_ctrl *ctrl)
     if (!s_law.flying) {
         if (p->valid) {
 #if LAUNCHER_WITH_PREPARE
-            if (early) {
+            if (early && s_pre.pad_ok) {
                 attitude = s_pre.pad;
             } else {
                 launcher_pad_prepared(p, &to_centre, &attitude);
