@@ -7,7 +7,8 @@ what they cost the simavr board (issues 8 and 13). Printed, not asserted.
    less the gap around no work. law_tick flying, over samples of varied
    rates; its parts as the law calls them (quat_propagate, the pointing
    error's quat_mul, three PIDs, modulators, the mixer); the drivers'
-   conversions; and law_compute and law_accept on DATA blocks of the
+   conversions; and law_compute and law_accept (whole, and in the two parts
+   of LAUNCHER_WITH_PREPARE: law_prepare, then law_accept) on DATA blocks of the
    recorded transcript (pad to 236 km: every segment of the pitch program).
 2. The two TWI reads: their bytes on the bus at BOARD_TWI_HZ are wall time
    the CPU sleeps through (hal/avr/twi.c idles between interrupts; simavr
@@ -103,6 +104,12 @@ def law_figures(blocks: int, ticks: int) -> None:
             timed(board, "D", block)
             compute.append(timed(board, "C") - bracket)
             accept.append(timed(board, "A") - bracket)
+        prepare, rest = [], []        # law_accept in two parts (LAUNCHER_WITH_PREPARE)
+        for block in chosen:
+            timed(board, "D", block)
+            timed(board, "C")
+            prepare.append(timed(board, "R") - bracket)
+            rest.append(timed(board, "A") - bracket)
         parts = {mode: [timed(board, mode, p) - bracket for p in picks(ticks)]
                  for mode, _ in PARTS}
     print(f"launcher law on the ATmega328P at 16 MHz, 328P launcher flags "
@@ -112,6 +119,8 @@ def law_figures(blocks: int, ticks: int) -> None:
         print(line("  " + name, parts[mode]))
     print(line(f"law_compute ({len(chosen)} DATA, pad to 236 km)", compute))
     print(line("law_accept (reference, aiding) after each DATA", accept))
+    print(line("  in two parts: law_prepare (position part)", prepare))
+    print(line("  in two parts: law_accept after it", rest))
     print(line("law_compute on the pad (5 DATA)", pad_compute))
     print(line("law_accept on the pad (5 DATA)", pad_accept))
 

@@ -12,6 +12,8 @@
  *   D  parse a DATA untimed (kept for C and A)
  *   C  time law_compute on the kept DATA
  *   A  time law_accept on the kept DATA (with the reply law_compute gave)
+ *   R  time law_prepare on the kept DATA (law_accept's position part: the
+ *      next A uses it)
  *   P  feed 10 still pad samples untimed, then the lift-off ones until flying
  *   T  time one flying law_tick; the second byte (0..255) picks the sample
  *   0  the bracket around no work
@@ -279,6 +281,11 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
     case 'A':
         uart_put('S');
         law_accept(s_data, &s_ctrl);
+        uart_put(0);
+        break;
+    case 'R':
+        uart_put('S');
+        law_prepare(s_data);
         uart_put(0);
         break;
     case 'P':
