@@ -65,12 +65,14 @@ uint8_t law_last_data_field(void);
 /* The DATA fields the law reads, as a PROTO_FIELD() mask: the parser checks
  * the others but does not convert them (a float conversion saved each). */
 uint32_t law_data_fields(void);
-/* APP_WITH_LAW_PREPARE builds only (the guidance): the DATA field whose end
- * lets the law do part of law_compute()'s work early, law_prepare(), with
- * fields 0..law_prepare_field() valid; law_compute() then uses that work
- * only if it was done on the same inputs, and gives the same result either
- * way (docs/protocol.md, "Line rate"). PROTO_DATA_FIELDS: nothing to
- * prepare. */
+/* APP_WITH_LAW_PREPARE builds only (the guidance; the 328P launcher): the
+ * DATA field whose end lets the law do part of law_compute()'s work early
+ * (the guidance), or of law_accept()'s (the launcher, with
+ * APP_WITH_ACCEPT_PREPARE), law_prepare(), with fields
+ * 0..law_prepare_field() valid; law_compute() or law_accept() then uses
+ * that work only if it was done on the same inputs, and gives the same
+ * result either way (docs/protocol.md, "Line rate"). PROTO_DATA_FIELDS:
+ * nothing to prepare. */
 uint8_t law_prepare_field(void);
 void law_prepare(const float *data);
 /* Inner-loop period in microseconds, 0 when the law has none. */
