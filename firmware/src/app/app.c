@@ -498,16 +498,29 @@ static void app_accept(void)
 static void app_on_data(void)
 {
     app_reply *r = &s_app.reply;
+#if APP_WITH_ACCEPT_PREPARE
+    const uint32_t accept_cycles = r->prepared ? APP_ACCEPT_REST_CYCLES : APP_ACCEPT_CYCLES;
+#else
+    const uint32_t accept_cycles = 0u;
+#endif
 #if APP_WITH_TICK_HOLD
-    app_run_ticks(true); /* the ticks held for the block: nothing arrives until the reply */
+    /* The ticks held for the block, and law_accept, go after the reply
+     * when the ring could wait for them all (the next DATA comes once the
+     * reply is in); else the ticks go before it, when nothing arrives. */
+    const uint32_t after = (uint32_t)s_app.ticks_held * APP_TICK_CYCLES + accept_cycles;
+    const bool all_after = after <= UINT16_MAX && hal_uart_rx_can_wait((uint16_t)after);
+    if (!all_after) {
+        app_run_ticks(true);
+    }
+#else
+    const bool all_after = true;
 #endif
 #if APP_WITH_ACCEPT_PREPARE
     /* law_accept after the reply overlaps the next DATA by what the reply's
      * line time does not cover: when the ring could not wait for it, it
      * goes first and the reply after it, later, so that the next block
      * finds the board free (docs/protocol.md, "Line rate") */
-    const bool accept_first =
-        !hal_uart_rx_can_wait(r->prepared ? APP_ACCEPT_REST_CYCLES : APP_ACCEPT_CYCLES);
+    const bool accept_first = !all_after && !hal_uart_rx_can_wait((uint16_t)accept_cycles);
     if (accept_first) {
         if (!r->computed) {
             app_compute_reply();
@@ -515,6 +528,7 @@ static void app_on_data(void)
         app_accept();
     }
 #else
+    (void)accept_cycles;
     const bool accept_first = false;
 #endif
     if (APP_WITH_EARLY_REPLY && r->staged) {
@@ -526,6 +540,13 @@ static void app_on_data(void)
         (void)app_write_ctrl(sink_send);
     }
     app_pad_reply();
+#if APP_WITH_TICK_HOLD
+    if (all_after) {
+        app_run_ticks(true);
+    }
+#else
+    (void)all_after;
+#endif
     if (!accept_first) {
         app_accept();
     }
