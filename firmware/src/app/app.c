@@ -70,8 +70,9 @@
  * and the law, about 22,000 cycles on the 328P) is held while the parser
  * drains the ring, at most APP_TICK_HOLD_US after the loop first saw it
  * (or after the tick before it), and a DATA's terminator runs the ticks
- * held for it before the reply (nothing arrives until the reply); a block
- * given up (the busy skip) holds nothing. 0: a tick runs as soon as the
+ * held for it before the reply (nothing arrives until the reply), or after
+ * it when the ring could wait for them and law_accept; a block given up
+ * (the busy skip) holds nothing. 0: a tick runs as soon as the
  * loop sees it. Above 250000 baud a tick met while the ring was half full
  * overran it (docs/protocol.md, "Line rate"). */
 #ifndef APP_WITH_TICK_HOLD
