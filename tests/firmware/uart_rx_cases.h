@@ -104,15 +104,23 @@ static void test_framing_error_drops_the_byte(void **state)
     assert_int_equal(f.counters.rx_errors, 1);
 }
 
-/* DOR0: a byte before this one was lost in the UART; this one is intact. */
-static void test_data_overrun_counts_and_keeps_the_byte(void **state)
+/* DOR0: a byte before this one was lost in the UART (ATmega328P datasheet,
+ * "Receiver Error Flags": frames lost between the frame last read and this
+ * one): the block is not whole, so HAL_UART_LOST, which no field accepts,
+ * comes in this byte's place and the parser drops the block. */
+static void test_data_overrun_marks_the_block_lost(void **state)
 {
     (void)state;
     rx_fixture f;
     rx_reset(&f);
-    rx_byte(&f, UART_RX_DOR, 'A');
-    assert_int_equal(rx_read(&f), 'A');
+    rx_byte(&f, 0, '1');
+    rx_byte(&f, UART_RX_DOR, '3');
+    rx_byte(&f, 0, '4');
+    assert_int_equal(rx_read(&f), '1');
+    assert_int_equal(rx_read(&f), HAL_UART_LOST);
+    assert_int_equal(rx_read(&f), '4');
     assert_int_equal(f.counters.rx_errors, 1);
+    assert_int_equal(f.counters.rx_overruns, 0);
 }
 
 /* A full ring loses the byte and the rest of its block; the terminator's
@@ -261,7 +269,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_good_bytes_arrive_in_order),
         cmocka_unit_test(test_framing_error_drops_the_byte),
-        cmocka_unit_test(test_data_overrun_counts_and_keeps_the_byte),
+        cmocka_unit_test(test_data_overrun_marks_the_block_lost),
         cmocka_unit_test(test_full_ring_drops_to_the_terminator),
         cmocka_unit_test(test_terminator_into_a_full_ring_keeps_the_next_block),
         cmocka_unit_test(test_counters_saturate),

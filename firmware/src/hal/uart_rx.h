@@ -6,7 +6,11 @@
  *
  * Per byte, from the UCSR0A flags read before UDR0:
  * - framing error (FE0): the byte is garbage, counted (rx_errors), dropped;
- * - data overrun (DOR0): counted (rx_errors); this byte itself is good;
+ * - data overrun (DOR0): counted (rx_errors) and replaced by HAL_UART_LOST:
+ *   a byte before it was lost in the UART's own buffer, so the block it is
+ *   in is not whole and the parser drops it (this byte, good itself, goes
+ *   with it: when it began the next block's header, that block is lost
+ *   too);
  * - parity error (UPE0, 8E1 builds only): counted (rx_errors) and replaced
  *   by HAL_UART_LOST, which no field accepts, so the parser drops the block
  *   it is in and resynchronises at the next header (a flipped terminator
@@ -75,11 +79,11 @@ UART_RX_INLINE void uart_rx_take(uart_rx_ring *rx, volatile hal_uart_counters *c
         if (status & UART_RX_FE) {
             return;
         }
-#if BOARD_UART_PARITY_EVEN
-        if (status & UART_RX_UPE) {
+        /* DOR0: "one or more serial frames lost between the frame last
+         * read and the next frame read" (datasheet) */
+        if (status & (UART_RX_DOR | (BOARD_UART_PARITY_EVEN ? UART_RX_UPE : 0u))) {
             byte = HAL_UART_LOST;
         }
-#endif
     }
     const uint8_t head = rx->head;
     const uint8_t next = (uint8_t)((head + 1u) & UART_RX_MASK);
