@@ -66,9 +66,17 @@ UART_RX_INLINE void uart_rx_count(volatile uint16_t *counter)
     }
 }
 
+/* The block terminators the parser knows (proto.h), for the ISR's
+ * assembly fast path too. */
+#define UART_RX_TERM_NUL 0x00u
+#define UART_RX_TERM_SEMI 0x3Bu /* ';' */
+#define UART_RX_TERM_CR 0x0Du
+#define UART_RX_TERM_LF 0x0Au
+
 UART_RX_INLINE bool uart_rx_is_terminator(uint8_t byte)
 {
-    return byte == '\0' || byte == ';' || byte == '\r' || byte == '\n';
+    return byte == UART_RX_TERM_NUL || byte == UART_RX_TERM_SEMI || byte == UART_RX_TERM_CR ||
+           byte == UART_RX_TERM_LF;
 }
 
 UART_RX_INLINE void uart_rx_take(uart_rx_ring *rx, volatile hal_uart_counters *counters,

@@ -105,7 +105,11 @@ bool hal_avr_uart_rx_pending(void)
  * full ring) hands the flags and the byte over in GPIOR1 and GPIOR2, puts
  * every register back and jumps to the second part, an ordinary ISR
  * around uart_rx_take (the code the cmocka tests check), which returns
- * with reti in its place. Neither GPIOR is used anywhere else. */
+ * with reti in its place. Neither GPIOR is used anywhere else. A byte of a
+ * block being lost that is no terminator is dropped and counted in the
+ * vector too (uart_rx_take's loss branch), about 64 cycles where the
+ * second part took about 135: past the line rate most bytes are such, and
+ * at 1000000 baud the second part left the parser 25 of their 160. */
 void __vector_uart_rx_rest(void) __attribute__((signal, used, externally_visible));
 void __vector_uart_rx_rest(void)
 {
@@ -146,9 +150,34 @@ ISR(USART_RX_vect, ISR_NAKED)
         "out __SREG__, r24\n\t"
         "pop r24\n\t"
         "reti\n\t"
+        "2:\n\t"
+        "tst r24\n\t"
+        "brne 5f\n\t"                   /* an error flag: the second part */
+        "cpi r25, %[t_nul]\n\t"         /* a block being lost: a terminator */
+        "breq 5f\n\t"                   /* ends the loss (the second part), */
+        "cpi r25, %[t_semi]\n\t"
+        "breq 5f\n\t"
+        "cpi r25, %[t_cr]\n\t"
+        "breq 5f\n\t"
+        "cpi r25, %[t_lf]\n\t"
+        "breq 5f\n\t"
+        "lds r30, %[overruns]\n\t"      /* any other byte is dropped and */
+        "lds r31, %[overruns]+1\n\t"    /* counted, saturating at 0xFFFF */
+        "adiw r30, 1\n\t"
+        "breq 4f\n\t"
+        "sts %[overruns]+1, r31\n\t"
+        "sts %[overruns], r30\n\t"
+        "4:\n\t"
+        "pop r31\n\t"
+        "pop r30\n\t"
+        "pop r25\n\t"
+        "pop r24\n\t"
+        "out __SREG__, r24\n\t"
+        "pop r24\n\t"
+        "reti\n\t"
         "1:\n\t"
         "ldi r24, 0\n\t"                /* full: the flags had no error */
-        "2:\n\t"
+        "5:\n\t"
         "out %[gp_status], r24\n\t"
         "out %[gp_byte], r25\n\t"
         "pop r31\n\t"
@@ -162,7 +191,9 @@ ISR(USART_RX_vect, ISR_NAKED)
         : [ucsra] "i"(&UCSR0A), [udr] "i"(&UDR0), [errors] "M"(UART_RX_ERROR_FLAGS),
           [lost] "i"(&uart_rx.lost), [head] "i"(&uart_rx.head), [tail] "i"(&uart_rx.tail),
           [mask] "M"(UART_RX_MASK), [storage] "i"(uart_rx.storage),
-          [gp_status] "I"(_SFR_IO_ADDR(GPIOR1)), [gp_byte] "I"(_SFR_IO_ADDR(GPIOR2)));
+          [gp_status] "I"(_SFR_IO_ADDR(GPIOR1)), [gp_byte] "I"(_SFR_IO_ADDR(GPIOR2)),
+          [overruns] "i"(&uart_counters.rx_overruns), [t_nul] "M"(UART_RX_TERM_NUL),
+          [t_semi] "M"(UART_RX_TERM_SEMI), [t_cr] "M"(UART_RX_TERM_CR), [t_lf] "M"(UART_RX_TERM_LF));
 }
 #else
 ISR(USART_RX_vect)
