@@ -128,9 +128,11 @@ def test_the_last_good_step_is_named_when_the_black_box_stops(tmp_path):
 
 
 def test_a_lost_answer_is_resent_and_the_run_goes_on(tmp_path):
+    # A timeout far above the fake box's answer time (milliseconds), so that
+    # only the dropped answer times out, however loaded the machine.
     sim = ClockSim(5)
     result, entries, _ = fly(tmp_path, sim, FAKE + ["--mode", "drop:1"],
-                             timeout_s=0.2, retries=3)
+                             timeout_s=1.0, retries=3)
     assert result.aborted is None and result.stats.steps == 5
     assert result.stats.timeouts == 1 and result.stats.resends == 1
     assert result.stats.data_sent == 6
@@ -161,7 +163,7 @@ def test_a_flood_of_foreign_ctrls_is_counted_not_written(tmp_path):
 
 def test_the_abort_says_ctrls_came_with_the_wrong_time_stamp(tmp_path):
     result, _, _ = fly(tmp_path, ClockSim(3), FAKE + ["--mode", "stamp"],
-                       timeout_s=0.2, retries=1)
+                       timeout_s=1.0, retries=1)  # each wrong answer well inside its wait
     assert result.stats.steps == 0 and result.stats.foreign == 2
     assert "no CTRL for DATA T=0" in result.aborted
     assert "but 1 CTRL with other time stamps came (1 foreign)" in result.aborted
@@ -214,11 +216,12 @@ def test_stray_answers_are_late_or_duplicate(tmp_path):
 
 
 def test_an_answer_after_the_timeout_is_late(tmp_path):
-    # The first DATA is answered after 400 ms: the runner resends at 150 ms;
+    # The first DATA is answered after 1.2 s: the runner resends at 0.45 s;
     # the slow answer is accepted (same T), the answer to the resend then
     # arrives during the next step: it answers a DATA that was sent -> late.
-    result, _, _ = fly(tmp_path, ClockSim(4), FAKE + ["--mode", "slow:400"],
-                       timeout_s=0.15, retries=5)
+    # (Wide margins: a loaded machine must not turn a prompt answer late.)
+    result, _, _ = fly(tmp_path, ClockSim(4), FAKE + ["--mode", "slow:1200"],
+                       timeout_s=0.45, retries=5)
     s = result.stats
     assert result.aborted is None and s.steps == 4
     assert s.resends >= 1
