@@ -229,20 +229,14 @@ def main() -> None:
         with LockstepBoard(BoardConfig(elf=firmware_for(115200))) as board:
             latency(run_steps(board, init, data, len(data)))
     chosen = [int(b) for b in args.bauds.split(",") if b.strip()]
+    sections = ([("loop rate, host answering at once", chosen)] if chosen else
+                [("loop rate, host answering at once", BAUDS),
+                 ("between them, where the firmware stops keeping up", CROSSOVER_BAUDS),
+                 ("beyond what it can take", BEYOND_BAUDS)])
     for app in apps:
-        if chosen:
-            print(f"{app}: loop rate, host answering at once:")
-            for baud in chosen:
-                loop_rate(baud, steps, app)
-        else:
-            print(f"{app}: loop rate, host answering at once:")
-            for baud in BAUDS:
-                loop_rate(baud, steps, app)
-            print(f"{app}: between them, where the firmware stops keeping up:")
-            for baud in CROSSOVER_BAUDS:
-                loop_rate(baud, steps, app)
-            print(f"{app}: beyond what it can take:")
-            for baud in BEYOND_BAUDS:
+        for title, bauds in sections:
+            print(f"{app}: {title}:")
+            for baud in bauds:
                 loop_rate(baud, steps, app)
         print(f"{app}: degradation, DATA streamed back to back:")
         for baud in STREAM_BAUDS:

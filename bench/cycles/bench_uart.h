@@ -8,6 +8,16 @@
 #include <avr/io.h>
 #include <stdint.h>
 
+/* UART0 at 1 Mbaud, 8N1, polled: U2X0 before UBRR0, since simavr latches
+ * the byte time there. */
+static inline void bench_uart_init(void)
+{
+    UCSR0A = _BV(U2X0);
+    UBRR0 = 1; /* 16 MHz / (8 (1 + 1)) = 1 Mbaud */
+    UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);
+    UCSR0B = _BV(RXEN0) | _BV(TXEN0);
+}
+
 static inline void bench_uart_put(uint8_t byte)
 {
     while (!(UCSR0A & _BV(UDRE0))) {

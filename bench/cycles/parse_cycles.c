@@ -244,10 +244,7 @@ static void measure(uint8_t mode, const uint8_t *text, uint16_t n)
 
 int main(void)
 {
-    UCSR0A = _BV(U2X0); /* before UBRR0: simavr latches the byte time there */
-    UBRR0 = 1;          /* 16 MHz / (8 (1 + 1)) = 1 Mbaud */
-    UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);
-    UCSR0B = _BV(RXEN0) | _BV(TXEN0);
+    bench_uart_init();
     for (;;) {
         const uint16_t n = uart_block();
         if (n > 0u) {

@@ -99,6 +99,22 @@ static void expect_same_run(const proto_parser *run, const proto_parser *fast, s
 
 static uint32_t s_chunk_seed = 99u;
 
+/* The next run of proto_feed_run from text[i] on, of a random length up to
+ * max_chunk: it takes at least one byte, and stops early only at an event.
+ * Returns the index just past what it took. */
+static size_t next_run(proto_parser *run, const uint8_t *text, size_t i, size_t len,
+                       unsigned max_chunk, proto_event *event)
+{
+    size_t chunk = 1u + next_random(&s_chunk_seed) % max_chunk;
+    if (chunk > len - i) {
+        chunk = len - i;
+    }
+    const uint8_t used = proto_feed_run(run, text + i, (uint8_t)chunk, event);
+    assert_true(used >= 1u && used <= chunk);
+    assert_true(*event != PROTO_EV_NONE || used == chunk);
+    return i + used;
+}
+
 static void run_both(const uint8_t *text, size_t len, uint32_t mask)
 {
     proto_parser fast, slow, run;
@@ -112,14 +128,7 @@ static void run_both(const uint8_t *text, size_t len, uint32_t mask)
     proto_event run_event = PROTO_EV_NONE;
     for (size_t i = 0; i < len; i++) {
         if (i == run_end) {
-            size_t chunk = 1u + next_random(&s_chunk_seed) % 40u;
-            if (chunk > len - i) {
-                chunk = len - i;
-            }
-            const uint8_t used = proto_feed_run(&run, text + i, (uint8_t)chunk, &run_event);
-            assert_true(used >= 1u && used <= chunk);
-            assert_true(run_event != PROTO_EV_NONE || used == chunk);
-            run_end = i + used;
+            run_end = next_run(&run, text, i, len, 40u, &run_event);
         }
         const proto_event ef = proto_feed(&fast, text[i]);
         const proto_event es = slow_feed(&slow, text[i]);
@@ -243,14 +252,7 @@ static void run_quiet(const uint8_t *text, size_t len, uint32_t mask, uint8_t fi
     proto_event run_event = PROTO_EV_NONE;
     for (size_t i = 0; i < len; i++) {
         if (i == run_end) {
-            size_t chunk = 1u + next_random(&s_chunk_seed) % 64u;
-            if (chunk > len - i) {
-                chunk = len - i;
-            }
-            const uint8_t used = proto_feed_run(&run, text + i, (uint8_t)chunk, &run_event);
-            assert_true(used >= 1u && used <= chunk);
-            assert_true(run_event != PROTO_EV_NONE || used == chunk);
-            run_end = i + used;
+            run_end = next_run(&run, text, i, len, 64u, &run_event);
         }
         proto_event ef = proto_feed(&fast, text[i]);
         if (ef == PROTO_EV_FIELD && fast.block == PROTO_BLOCK_DATA && fast.field_done >= first &&

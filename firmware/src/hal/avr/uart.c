@@ -107,7 +107,7 @@ bool hal_avr_uart_rx_pending(void)
  * around uart_rx_take (the code the cmocka tests check), which returns
  * with reti in its place. Neither GPIOR is used anywhere else. A byte of a
  * block being lost that is no terminator is dropped and counted in the
- * vector too (uart_rx_take's loss branch), about 64 cycles where the
+ * vector too (uart_rx_take's loss branch), about 66 cycles where the
  * second part took about 135: past the line rate most bytes are such, and
  * at 1000000 baud the second part left the parser 25 of their 160. */
 void __vector_uart_rx_rest(void) __attribute__((signal, used, externally_visible));
@@ -143,6 +143,7 @@ ISR(USART_RX_vect, ISR_NAKED)
         "sbci r31, hi8(-(%[storage]))\n\t"
         "st Z, r25\n\t"
         "sts %[head], r24\n\t"
+        "3:\n\t"                        /* the registers back, and return */
         "pop r31\n\t"
         "pop r30\n\t"
         "pop r25\n\t"
@@ -168,13 +169,7 @@ ISR(USART_RX_vect, ISR_NAKED)
         "sts %[overruns]+1, r31\n\t"
         "sts %[overruns], r30\n\t"
         "4:\n\t"
-        "pop r31\n\t"
-        "pop r30\n\t"
-        "pop r25\n\t"
-        "pop r24\n\t"
-        "out __SREG__, r24\n\t"
-        "pop r24\n\t"
-        "reti\n\t"
+        "rjmp 3b\n\t"
         "1:\n\t"
         "ldi r24, 0\n\t"                /* full: the flags had no error */
         "5:\n\t"
